@@ -48,19 +48,25 @@ def cmd_validate(a: argparse.Namespace) -> int:
     if a.json:
         keys = ["machine", "inlet", "fluid", "p_supply_bar", "rpm", "torque_measured_Nm", "torque_sim_Nm",
                 "torque_gt_Nm", "error_sim", "error_gt", "torque_brake_sim_Nm", "mass_flow_sim_kg_s",
-                "exhaust_quality_sim", "converged", "status", "source", "error_message"]
+                "exhaust_quality_sim", "converged", "status", "source", "error_message",
+                "torque_pv_Nm", "error_pv", "error_sim_vs_pv"]
         print(json.dumps([{k: r[k] for k in keys} for r in recs]))
         return 0
     f = compare.fmt_pct
     print(f"{'machine':<11} {'inlet':<8} {'fluid':<8} {'bar':>4} {'rpm':>5}  {'measured':>8} {'expsim':>8} "
-          f"{'GT-POWER':>8}  {'err expsim':>10} {'err GT':>8}")
+          f"{'GT-POWER':>8}  {'err expsim':>10} {'err GT':>8}   {'p-V':>6} {'err p-V':>8} {'expsim/p-V':>10}")
     for r in recs:
         meas = "withheld" if r["torque_measured_Nm"] is None else f"{r['torque_measured_Nm']:8.4f}"
         sim = "failed" if r["torque_sim_Nm"] is None else f"{r['torque_sim_Nm']:8.4f}"
         gt = "" if r["torque_gt_Nm"] is None else f"{r['torque_gt_Nm']:8.4f}"
+        pv = "" if r["torque_pv_Nm"] is None else f"{r['torque_pv_Nm']:6.3f}"
         print(f"{r['machine']:<11} {r['inlet']:<8} {r['fluid']:<8} {r['p_supply_bar']:4.0f} {r['rpm']:5d}  "
-              f"{meas:>8} {sim:>8} {gt:>8}  {f(r['error_sim']):>10} {f(r['error_gt']):>8}"
+              f"{meas:>8} {sim:>8} {gt:>8}  {f(r['error_sim']):>10} {f(r['error_gt']):>8}   {pv:>6} "
+              f"{f(r['error_pv']):>8} {f(r['error_sim_vs_pv']):>10}"
               + ("  (blind prediction)" if r["status"] == "withheld" else ""))
+    print("\np-V: the thesis's indicated torque from its own in-cylinder pressure (Eq. 3.1 or 3.2; table in torque.csv source);"
+          "\n  err p-V = (p-V - measured)/|measured|: where it is large the two measurements of the same work disagree;"
+          "\n  expsim/p-V = (expsim - p-V)/|p-V|.")
     print("\nper series (errors (model - measured)/|measured|; GT-POWER only where it has a value):")
     tot = {"n": 0, "sim": 0, "gt_n": 0, "gt": 0, "sim_on_gt": 0}
     for s in compare.series_summary(recs):

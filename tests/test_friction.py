@@ -22,11 +22,15 @@ def test_chen_flynn_hand_value():
 
 
 def test_bookkeeping_per_machine_cycle():
-    # same FMEP, T_f = FMEP V_d n_ch / cycle_rad: 2-stroke 1/(2 pi), 4-stroke 1/(4 pi), Wankel 3/(6 pi)
+    # same FMEP, T_f = FMEP V_d n_ch / cycle_rad: 2-stroke 1/(2 pi), 4-stroke 1/(4 pi), Wankel 3/(6 pi);
+    # the counter-flow's default is its every-revolution cycle, a 720 deg file passes cycle_rad
     p = {"A_Pa": 4e5, "B": 0.0}
     assert friction_torque("uniflow", p, 10e5, 600, UNI) == pytest.approx(4e5 * 4.3e-6 / (2 * math.pi), rel=1e-12)
-    assert friction_torque("counterflow", p, 10e5, 600, CF) == pytest.approx(4e5 * 4.89e-6 / (4 * math.pi),
+    assert friction_torque("counterflow", p, 10e5, 600, CF) == pytest.approx(4e5 * 4.89e-6 / (2 * math.pi),
                                                                             rel=1e-12)
+    cf4 = {**CF, "cycle_rad": 4 * math.pi}
+    assert friction_torque("counterflow", p, 10e5, 600, cf4) == pytest.approx(4e5 * 4.89e-6 / (4 * math.pi),
+                                                                             rel=1e-12)
     assert friction_torque("wankel", p, 10e5, 600, WK) == pytest.approx(4e5 * 4.97e-6 * 3 / (6 * math.pi),
                                                                        rel=1e-12)
     for kind, info in (("uniflow", UNI), ("counterflow", CF), ("wankel", WK)):

@@ -223,3 +223,39 @@ A_mm2 = [0, 0, 20, 20, 0]
     with pytest.raises(InputError) as e:
         load_machine(str(f))
     assert "paths[1].b" in one_line(e)
+
+
+def _cf_variant(tmp_path, **operation):
+    """The counter-flow file with its [operation] replaced (written next to a copy of the file)."""
+    import re
+    src = load_machine("counterflow").path.read_text()
+    block = "[operation]\n" + "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in operation.items())
+    text = re.sub(r"\[operation\]\n(?:#.*\n|\w+ = .*\n)*", block, src)
+    p = tmp_path / "cf.toml"
+    p.write_text(text)
+    return load_machine(str(p))
+
+
+def test_counterflow_fires_every_revolution_exhaust_after_admission():
+    spec = load_machine("counterflow")
+    assert spec.cycle_deg == 360.0
+    for fluid, rpm in (("Water", 200.0), ("Nitrogen", 500.0)):
+        sm = spec.sample(op(rpm=rpm, fluid_name=fluid, inlet="solenoid"))
+        t_in, t_ex = sm.timing["inlet"], sm.timing["exhaust"]
+        # App. Table 18 read as angles after TDC: the exhaust command follows the inlet's closing command
+        assert -t_ex["open_before_tdc_deg"] > t_in["close_after_tdc_deg"]
+        ex = [p for p in sm.paths if p.name == "exhaust"][0].CA
+        deg = np.degrees(sm.theta)
+        first_open = deg[np.flatnonzero(ex > 0)[0]]
+        assert first_open > -t_ex["open_before_tdc_deg"]     # it opens after its command (response delay)
+
+
+def test_counterflow_720_reading_still_available(tmp_path):
+    spec = _cf_variant(tmp_path, cycle_deg=720, exhaust_timing="about_exhaust_tdc")
+    assert spec.cycle_deg == 720.0
+    sm = spec.sample(op(rpm=300.0, inlet="solenoid"))
+    assert sm.timing["exhaust"]["tdc_deg"] == 360.0
+    with pytest.raises(InputError, match="cycle_deg"):
+        _cf_variant(tmp_path, cycle_deg=540)
+    with pytest.raises(InputError, match="exhaust_timing"):
+        _cf_variant(tmp_path, cycle_deg=360, exhaust_timing="about_exhaust_tdc")

@@ -22,7 +22,8 @@ EXPECTED_COLUMNS = {
                                  "close_deg", "ref_tdc_deg", "open_angle_deg", "close_angle_deg",
                                  "duration_deg", "cycle_deg", "source", "note"],
 }
-EXPECTED_COLUMNS["timings_counterflow_solenoid"] = EXPECTED_COLUMNS["timings_uniflow_solenoid"]
+EXPECTED_COLUMNS["timings_counterflow_solenoid"] = (EXPECTED_COLUMNS["timings_uniflow_solenoid"][:13] + ["reading"]
+                                                    + EXPECTED_COLUMNS["timings_uniflow_solenoid"][13:])
 
 NUMERIC = {
     "torque": ["p_supply_bar", "torque_measured_Nm", "torque_gt_Nm", "thesis_pct", "torque_pv_Nm", "thesis_pct_pv"],
@@ -209,10 +210,18 @@ def test_operating_conditions_cover_torque_series():
 def test_timings_derived_columns():
     for which in ("uniflow_solenoid", "counterflow_solenoid"):
         for r in vd.load_timings(which):
-            assert r["duration_deg"] == r["open_deg"] + r["close_deg"]
-            assert r["open_angle_deg"] == r["ref_tdc_deg"] - r["open_deg"]
+            if r.get("reading", "before_after_tdc") == "after_tdc":  # counter-flow exhaust (see the CSV header)
+                assert r["duration_deg"] == r["close_deg"] - r["open_deg"]
+                assert r["open_angle_deg"] == r["ref_tdc_deg"] + r["open_deg"]
+            else:
+                assert r["duration_deg"] == r["open_deg"] + r["close_deg"]
+                assert r["open_angle_deg"] == r["ref_tdc_deg"] - r["open_deg"]
             assert r["close_angle_deg"] == r["ref_tdc_deg"] + r["close_deg"]
             assert 0 < r["duration_deg"] < r["cycle_deg"]
+    for r in vd.load_timings("counterflow_solenoid", valve="exhaust"):  # the exhaust follows the admission
+        inlet = vd.load_timings("counterflow_solenoid", valve="inlet", fluid=r["fluid"],
+                                p_supply_bar=r["p_supply_bar"], rpm=r["rpm"])[0]
+        assert inlet["close_angle_deg"] < r["open_angle_deg"]
     uni = vd.load_timings("uniflow_solenoid")
     assert len(uni) == 18
     r = vd.load_timings("uniflow_solenoid", fluid="steam", rpm=600)[0]

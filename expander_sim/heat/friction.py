@@ -10,7 +10,8 @@ is FMEP * V_d * n_ch, so the mean friction torque is
 
     T_f = FMEP * V_d * n_ch / cycle_rad      [N m]
 
-uni-flow 2-stroke: n_ch = 1, cycle 2 pi (360 deg); counter-flow 4-stroke: n_ch = 1, cycle 4 pi (720 deg);
+uni-flow 2-stroke: n_ch = 1, cycle 2 pi (360 deg); counter-flow: n_ch = 1, cycle 2 pi (valves fired every
+revolution; 4 pi when its file says cycle_deg = 720: the machine's ``cycle_rad`` always wins);
 Wankel: n_ch = 3 chambers of V_d each, cycle 6 pi (1080 shaft deg = one rotor turn). Each Wankel chamber
 sweeps V_d twice per rotor turn, so this mep is twice a per-stroke mep; only T_f is physical.
 
@@ -32,7 +33,7 @@ import math
 from .info import info_value
 from .leakage import machine_kind
 
-CYCLE = {"uniflow": (1, 2 * math.pi), "counterflow": (1, 4 * math.pi), "wankel": (3, 6 * math.pi)}
+CYCLE = {"uniflow": (1, 2 * math.pi), "counterflow": (1, 2 * math.pi), "wankel": (3, 6 * math.pi)}
 
 FRICTION_PARAMS: dict[str, dict] = {
     "T_ref_Nm": {"default": 0.3, "range": (0.0, 1.5), "unit": "N m",

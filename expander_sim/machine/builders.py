@@ -1,7 +1,8 @@
 """Per-type machine builders: turn a MachineSpec's data into sampled arrays at an operating point.
 
 Types: ``uniflow`` (two-stroke slider-crank, head solenoid/injector inlet, piston-uncovered exhaust
-ports), ``counterflow`` (four-stroke slider-crank on 720 deg, solenoid inlet and exhaust), ``wankel``
+ports), ``counterflow`` (four-stroke slider-crank, valves fired every revolution (360 deg) or every other (720
+deg), solenoid inlet and exhaust), ``wankel``
 (three chambers, peripheral inlet ports alone or in series with solenoids, side exhaust ports), and
 ``user`` (volume and area laws given in the TOML file).
 
@@ -264,13 +265,27 @@ class Uniflow(_Builder):
 
 
 class Counterflow(_Builder):
+    """Slider-crank with timed inlet and exhaust valves. ``[operation]`` says how the valves were fired:
+    ``cycle_deg`` 360 (a pulse each on every revolution: two-stroke operation of the four-stroke engine)
+    or 720 (one admission every other revolution), and ``exhaust_timing`` how to read the exhaust table:
+    ``after_tdc`` (both columns are angles after the TDC of the same revolution) or ``about_exhaust_tdc``
+    (720 only: open before / close after the gas-exchange TDC at 360 deg)."""
+
+    READINGS = {360.0: ("after_tdc",), 720.0: ("about_exhaust_tdc", "after_tdc")}
+
     @staticmethod
     def cycle_deg(spec) -> float:
-        return 720.0
+        v = spec.params().num("operation", "cycle_deg", 360, 720, default=720.0)
+        if v not in Counterflow.READINGS:
+            raise InputError(f"{spec.label}: operation.cycle_deg", v, "360 or 720")
+        return v
 
     @staticmethod
     def sample(spec, op, inlet, theta, cyc) -> SampledMachine:
         P, g, disp = _piston(spec)
+        cyc_deg = Counterflow.cycle_deg(spec)
+        reading = P.str_("operation", "exhaust_timing", Counterflow.READINGS[cyc_deg],
+                         default=Counterflow.READINGS[cyc_deg][0])
         V, dV, A = _piston_arrays(g, theta)
         valve = timed_valve(spec, inlet)
         ex_valve = timed_valve(spec, spec.data.get("exhaust_valve", "solenoid"))
@@ -281,14 +296,25 @@ class Counterflow(_Builder):
         tt = spec.data.get("timing_tables", {})
         if inlet not in tt or "exhaust" not in tt:
             raise InputError(f"{spec.label}: timing_tables", tt, f"entries for {inlet} and exhaust")
-        o, c, src = resolve_timing(spec, tt[inlet], op, 720.0)
-        CA_in, tin = _valve_row(spec, inlet, valve, o, c, 0.0, 4 * math.pi, theta, omega, dp_in, src, op)
-        eo, ec, esrc = resolve_timing(spec, tt["exhaust"], op, 720.0, override=False, what="exhaust")
-        esrc += "; about the exhaust TDC at 360 deg (interpretation, see the CSV header)"
-        CA_ex, tex = _valve_row(spec, "exhaust", ex_valve, eo, ec, 2 * math.pi, 4 * math.pi, theta, omega, dp_ex,
+        period = math.radians(cyc_deg)
+        o, c, src = resolve_timing(spec, tt[inlet], op, cyc_deg)
+        CA_in, tin = _valve_row(spec, inlet, valve, o, c, 0.0, period, theta, omega, dp_in, src, op)
+        if reading == "after_tdc":
+            eo, ec, esrc = _table(tt["exhaust"], str(timings_dir())).lookup(op.fluid_name, op.p_supply, op.rpm)
+            if not 0.0 <= eo < ec < cyc_deg:
+                raise InputError(f"{spec.label}: exhaust timing", f"{eo:g}..{ec:g}",
+                                 f"0 <= open < close < {cyc_deg:g} deg after TDC")
+            esrc += "; both columns read as angles after TDC (operation.exhaust_timing = after_tdc)"
+            eo, tdc_ex = -eo, 0.0
+        else:
+            eo, ec, esrc = resolve_timing(spec, tt["exhaust"], op, cyc_deg, override=False, what="exhaust")
+            esrc += "; about the exhaust TDC at 360 deg (operation.exhaust_timing = about_exhaust_tdc)"
+            tdc_ex = 2 * math.pi
+        CA_ex, tex = _valve_row(spec, "exhaust", ex_valve, eo, ec, tdc_ex, period, theta, omega, dp_ex,
                                 esrc, op, hot_seat=False)
-        tex["tdc_deg"] = 360.0
+        tex["tdc_deg"] = math.degrees(tdc_ex)
         info = _piston_info(g, disp, op, "counterflow")
+        info["exhaust_timing"] = reading
         return SampledMachine(spec.name, inlet, theta, cyc, 1, V, dV, A,
                               [FlowPathSample("inlet", "supply", 0, CA_in),
                                FlowPathSample("exhaust", 0, "exhaust", CA_ex)],

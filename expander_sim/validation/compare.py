@@ -60,11 +60,15 @@ def torque_records(machines: Iterable[str] | None = None, spec_for: Callable | N
                                   "exhaust_quality_sim": None, "error_message": str(e)}
         meas = r["torque_measured_Nm"]
         gt = r["torque_gt_Nm"]
+        pv = r.get("torque_pv_Nm")  # the thesis's indicated torque from its measured p-V loop (Eq. 3.1/3.2)
         out.append({
             "machine": r["machine"], "inlet": r["inlet"], "fluid": r["fluid"], "p_supply_bar": r["p_supply_bar"],
             "rpm": r["rpm"], "torque_measured_Nm": meas, "torque_sim_Nm": t_sim, "torque_gt_Nm": gt,
             "error_sim": None if (meas is None or t_sim is None) else data.relative_error(t_sim, meas),
             "error_gt": None if (meas is None or gt is None) else data.relative_error(gt, meas),
+            "torque_pv_Nm": pv,
+            "error_sim_vs_pv": None if (pv is None or t_sim is None) else data.relative_error(t_sim, pv),
+            "error_pv": None if (meas is None or pv is None) else data.relative_error(pv, meas),
             "status": r["status"], "source": r["source"], **extra,
         })
     return out

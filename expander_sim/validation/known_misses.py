@@ -43,7 +43,7 @@ def write_known_misses(torque_records: list[dict], mass_records: list[dict]) -> 
         f.write("# Measured points outside their gate (torque +-5 %, steam mass flow +-15 %) with the calibrated\n"
                 "# model: error (sim - measured)/|measured| in percent and the likely cause. Written by\n"
                 "# `expsim validate --write-known-misses`; the causes are kept when it is rerun.\n")
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w = csv.DictWriter(f, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
         w.writerows(rows)
     return len(rows)
