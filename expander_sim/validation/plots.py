@@ -34,9 +34,12 @@ def write_plots(records: list[dict], out_dir: str, spec_for: Callable | None = N
             meas = [np.nan if r["torque_measured_Nm"] is None else r["torque_measured_Nm"] for r in rs]
             sim = [np.nan if r["torque_sim_Nm"] is None else r["torque_sim_Nm"] for r in rs]
             gt = [np.nan if r["torque_gt_Nm"] is None else r["torque_gt_Nm"] for r in rs]
+            pv = [np.nan if r.get("torque_pv_Nm") is None else r["torque_pv_Nm"] for r in rs]
             lab = f"{p_bar:g} bar"
             if not np.all(np.isnan(meas)):
                 ax.plot(rpm, meas, "k" + mk, label=f"measured {lab}")
+            if not np.all(np.isnan(pv)):  # the thesis's indicated torque from its own pressure trace
+                ax.plot(rpm, pv, "x", color="0.45", label=f"thesis p-V {lab}")
             ax.plot(rpm, sim, "C0-" + mk, mfc="none",
                     label=f"expsim {lab}" + (" (blind)" if np.all(np.isnan(meas)) else ""))
             if not np.all(np.isnan(gt)):
