@@ -107,33 +107,34 @@ class _EOS:
 
     def T_of_rho_u(self, rho: float, u: float, T: float) -> float:
         """Newton on T for u(rho, T) = u (single phase), starting at T."""
-        for _ in range(50):
+        def step(T):
             p, uu, s, a, cv = self.DT(rho, T)
-            dT = (uu - u) / cv
-            T -= dT
-            if abs(dT) < 1e-12 * T:
-                break
-        return T
+            return (uu - u) / cv
+        return _newton_T(step, T)
 
     def T_of_rho_s(self, rho: float, s: float, T: float) -> float:
         """Newton on T for s(rho, T) = s (single phase)."""
-        for _ in range(50):
+        def step(T):
             p, uu, ss, a, cv = self.DT(rho, T)
-            dT = (ss - s) * T / cv
-            T -= dT
-            if abs(dT) < 1e-12 * T:
-                break
-        return T
+            return (ss - s) * T / cv
+        return _newton_T(step, T)
 
     def T_of_p_s(self, p: float, s: float, T: float) -> float:
         """Newton on T for s(p, T) = s (single phase)."""
-        for _ in range(50):
+        def step(T):
             rho, h, ss, cp = self.PT(p, T)
-            dT = (ss - s) * T / cp
-            T -= dT
-            if abs(dT) < 1e-12 * T:
-                break
-        return T
+            return (ss - s) * T / cp
+        return _newton_T(step, T)
+
+
+def _newton_T(step, T: float) -> float:
+    """T - step(T) repeated until the step is below 1e-12 T (at most 50 times)."""
+    for _ in range(50):
+        dT = step(T)
+        T -= dT
+        if abs(dT) < 1e-12 * T:
+            break
+    return T
 
 
 class _Sat:

@@ -84,9 +84,12 @@ def timed_valve(spec, vname: str):
 
 
 def resolve_timing(spec, table: str, op: OperatingPoint, period_deg: float, override: bool = True,
-                   what: str = "inlet") -> tuple[float, float, str]:
-    """(open_before_tdc_deg, close_after_tdc_deg, source) from the table, with the op's overrides."""
+                   what: str = "inlet", after_tdc: bool = False) -> tuple[float, float, str]:
+    """(open_before_tdc_deg, close_after_tdc_deg, source) from the table, with the op's overrides.
+    ``after_tdc``: the table's opening column is an angle after TDC, not before it."""
     o, c, src = _table(table, str(timings_dir())).lookup(op.fluid_name, op.p_supply, op.rpm)
+    if after_tdc:
+        o = -o
     if override and (op.open_deg is not None or op.close_deg is not None):
         parts = []
         if op.open_deg is not None:
@@ -283,7 +286,7 @@ class Counterflow(_Builder):
     @staticmethod
     def sample(spec, op, inlet, theta, cyc) -> SampledMachine:
         P, g, disp = _piston(spec)
-        cyc_deg = Counterflow.cycle_deg(spec)
+        cyc_deg = float(round(math.degrees(cyc)))   # the spec sampled it from cycle_deg (360 or 720)
         reading = P.str_("operation", "exhaust_timing", Counterflow.READINGS[cyc_deg],
                          default=Counterflow.READINGS[cyc_deg][0])
         V, dV, A = _piston_arrays(g, theta)
@@ -296,21 +299,18 @@ class Counterflow(_Builder):
         tt = spec.data.get("timing_tables", {})
         if inlet not in tt or "exhaust" not in tt:
             raise InputError(f"{spec.label}: timing_tables", tt, f"entries for {inlet} and exhaust")
-        period = math.radians(cyc_deg)
         o, c, src = resolve_timing(spec, tt[inlet], op, cyc_deg)
-        CA_in, tin = _valve_row(spec, inlet, valve, o, c, 0.0, period, theta, omega, dp_in, src, op)
-        if reading == "after_tdc":
-            eo, ec, esrc = _table(tt["exhaust"], str(timings_dir())).lookup(op.fluid_name, op.p_supply, op.rpm)
-            if not 0.0 <= eo < ec < cyc_deg:
-                raise InputError(f"{spec.label}: exhaust timing", f"{eo:g}..{ec:g}",
-                                 f"0 <= open < close < {cyc_deg:g} deg after TDC")
+        CA_in, tin = _valve_row(spec, inlet, valve, o, c, 0.0, cyc, theta, omega, dp_in, src, op)
+        after = reading == "after_tdc"
+        eo, ec, esrc = resolve_timing(spec, tt["exhaust"], op, cyc_deg, override=False, what="exhaust",
+                                      after_tdc=after)
+        if after:
             esrc += "; both columns read as angles after TDC (operation.exhaust_timing = after_tdc)"
-            eo, tdc_ex = -eo, 0.0
+            tdc_ex = 0.0
         else:
-            eo, ec, esrc = resolve_timing(spec, tt["exhaust"], op, cyc_deg, override=False, what="exhaust")
             esrc += "; about the exhaust TDC at 360 deg (operation.exhaust_timing = about_exhaust_tdc)"
             tdc_ex = 2 * math.pi
-        CA_ex, tex = _valve_row(spec, "exhaust", ex_valve, eo, ec, tdc_ex, period, theta, omega, dp_ex,
+        CA_ex, tex = _valve_row(spec, "exhaust", ex_valve, eo, ec, tdc_ex, cyc, theta, omega, dp_ex,
                                 esrc, op, hot_seat=False)
         tex["tdc_deg"] = math.degrees(tdc_ex)
         info = _piston_info(g, disp, op, "counterflow")
