@@ -22,9 +22,10 @@ def add_commands(sub) -> None:
     v.add_argument("--max-evals", type=int, default=20,
                    help="objective evaluations of each --cross refit (default 20, a quick look; the joint refits "
                         "of validation_data/joint_fit.toml need about 100 to settle, ~6 min each on 2 cores)")
-    v.add_argument("--targets", choices=["table", "measured"], default="table",
-                   help="torque targets of the --cross refits: the table's torque (default) or the p-V torque "
-                        "(indicated) and the transducer reading (brake)")
+    v.add_argument("--targets", choices=["table", "measured", "combined"], default="table",
+                   help="torque targets of the --cross refits: the table's torque (default), the p-V torque "
+                        "(indicated) and the transducer reading (brake), or both readings of the indicated work "
+                        "weighted by their agreement (combined)")
     v.add_argument("--in-sample", action="store_true",
                    help="with --cross: one refit per pair on all its series predicts them all (the reference)")
     add_executor_args(v)
@@ -41,9 +42,10 @@ def add_commands(sub) -> None:
     c.add_argument("--max-evals", type=int, default=None,
                    help="objective evaluations (default 60; with --joint 120)")
     c.add_argument("--dry-run", action="store_true", help="do not write the machine file")
-    c.add_argument("--targets", choices=["table", "measured"], default="table",
-                   help="torque targets: the table's torque (default) or the p-V torque (indicated) and the "
-                        "transducer reading (brake, where the motored friction is known)")
+    c.add_argument("--targets", choices=["table", "measured", "combined"], default="table",
+                   help="torque targets: the table's torque (default), the p-V torque (indicated) and the "
+                        "transducer reading (brake, where the motored friction is known), or both readings of "
+                        "the indicated work weighted by their agreement (combined)")
     c.set_defaults(func=cmd_calibrate)
 
 

@@ -235,8 +235,8 @@ def _check_plans(label: str, data: dict, inlets: list[str]) -> None:
                 continue
             for k, v in block.items():  # calibrated values: the machine's own calibration entries
                 if k == "fit_targets":  # what the torque was fitted on (validation/calibrate.py TARGETS)
-                    if v not in ("table", "measured"):
-                        raise InputError(f"{where}.{k}", v, '"table" or "measured"')
+                    if v not in ("table", "measured", "combined"):
+                        raise InputError(f"{where}.{k}", v, '"table", "measured" or "combined"')
                     continue
                 if k not in cal and not _is_valve_param(k, data):
                     raise InputError(f"{where}.{k}", v, "names of [calibration.*] entries: "

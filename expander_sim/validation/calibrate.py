@@ -66,7 +66,7 @@ def fit_plan(spec, inlet: str) -> dict:
             "mass_flow_weight": float(block.get("mass_flow_weight", 0.0))}
 
 
-TARGETS = ("table", "measured")
+TARGETS = ("table", "measured", "combined")
 
 
 def motored_friction_Nm(machine: str) -> float | None:
@@ -82,13 +82,34 @@ def _torque_point(kind: str, r: dict, meas: float) -> dict:
     return {"kind": kind, "row": r, "meas": meas, "scale": max(abs(meas), TORQUE_FLOOR_NM), "weight": 1.0}
 
 
+def combined_torque_point(r: dict) -> dict:
+    """The indicated torque against the thesis's two readings of the same work (issue 10 item 3): the p-V
+    torque (pressure sensor and crank angle, Eq. 3.1/3.2) and the table torque (transducer plus motored
+    friction, 3.5.1), where a point has both. The target is their mean; their disagreement is a
+    measurement uncertainty of that mean, half the difference read as one standard deviation, added in
+    quadrature to the +-5 % gate: the residual's scale is |mean| sqrt(1 + (d / (2 x 0.05 |mean|))^2). Where
+    they agree within the gate the point counts as a plain relative error; where the two readings of
+    one work differ by 40 % (uni-flow steam) or 600 % (counter-flow nitrogen) it weighs in proportion less.
+    A point with one reading is that reading's relative error."""
+    table, pv = r["torque_measured_Nm"], r.get("torque_pv_Nm")
+    if pv is None:
+        return _torque_point("torque", r, table)
+    mean = 0.5 * (table + pv)
+    base = max(abs(mean), TORQUE_FLOOR_NM)
+    half = 0.5 * abs(pv - table)
+    return {"kind": "torque", "row": r, "meas": mean, "weight": 1.0,
+            "scale": base * math.sqrt(1.0 + (half / (ROBUST_SCALE * base)) ** 2)}
+
+
 def fit_points(machine: str, inlet: str, series: list[tuple[str, float]], mass_flow_weight: float,
                torque_series: list[tuple[str, float]] | None = None, targets: str = "table") -> list[dict]:
     """The points a fit compares: ``targets`` "table", the table's torque (transducer + motored friction)
     against the indicated torque, for ``torque_series``; "measured" (issue 10), the indicated torque against
     the thesis's p-V torque and, where the motored friction is known, the brake torque (friction model)
     against the transducer reading, for every ``series`` (the p-V torques are physically reachable, the
-    reason ``torque_fit`` excludes some series' table torques does not apply); plus the steam mass flows."""
+    reason ``torque_fit`` excludes some series' table torques does not apply); "combined", the indicated
+    torque against both readings of the indicated work, weighted by their agreement
+    (:func:`combined_torque_point`), for every ``series``; plus the steam mass flows."""
     if targets not in TARGETS:
         raise InputError("targets", targets, " or ".join(TARGETS))
     pts = []
@@ -101,6 +122,9 @@ def fit_points(machine: str, inlet: str, series: list[tuple[str, float]], mass_f
         for r in rows:
             if targets == "table":
                 pts.append(_torque_point("torque", r, r["torque_measured_Nm"]))
+                continue
+            if targets == "combined":
+                pts.append(combined_torque_point(r))
                 continue
             if r.get("torque_pv_Nm") is not None:
                 pts.append(_torque_point("torque", r, r["torque_pv_Nm"]))
