@@ -333,6 +333,32 @@ def test_broken_valve_copy_fails_with_the_right_line(tmp_path, name, what, mutat
     _assert_refused(_load_valve, tmp_path, name, _valve(name), mutate, field, fragment)
 
 
+VALVE_NAME_BREAKS = [(name, i, bad) for name, i in (("uniflow", 0), ("uniflow", 1), ("counterflow", 0), ("wankel", 0))
+                     for bad in ("18", "no_such_valve", "missing.toml")]
+
+
+@pytest.mark.parametrize("name,i,bad", VALVE_NAME_BREAKS, ids=[f"{b[0]}-{b[1]}-{b[2]}" for b in VALVE_NAME_BREAKS])
+def test_broken_valve_name_names_the_machine_file_and_key(tmp_path, name, i, bad):
+    """A valve name in a machine's valve_files that is no valve file is refused naming the machine file and
+    the list entry (``uniflow.toml: valve_files[0]: '18' ...``), not a bare ``valve_files``."""
+    _assert_refused(_load, tmp_path, name, _data(name), _set(f"valve_files.{i}", bad), f"valve_files[{i}]",
+                    f"'{bad}' is not allowed; expected a valve in")
+
+
+def test_broken_reference_valve_names_the_valve_file(tmp_path):
+    """An injector copy next to the machine whose reference_valve is no valve file: the error names that
+    valve file's key, not the machine's."""
+    d = copy.deepcopy(_data("uniflow"))
+    v = _valve("injector")
+    v["reference_valve"] = "no_such_valve"
+    (tmp_path / "my_injector.toml").write_text(dump(v))
+    d["valve_files"] = ["solenoid", "my_injector"]
+    with pytest.raises(InputError) as e:
+        _load(tmp_path, "uniflow", d)
+    assert e.value.field == "my_injector.toml: reference_valve", str(e.value)
+    assert "'no_such_valve' is not allowed" in str(e.value)
+
+
 def test_valve_copies_and_a_calibrated_block_load(tmp_path):
     """The dumped copies load unchanged, and a jointly fitted [calibrated] block inside the entries' ranges
     passes (the values a calibration command writes)."""

@@ -76,16 +76,28 @@ class FileNumbers:
         return v
 
 
-def load_valve_file(name: str, here: Path) -> dict:
-    """A valve TOML by name (``valves/<name>.toml``, or next to the machine file) or by path."""
-    if not isinstance(name, str) or not name:
-        raise InputError("valve_files", name, "valve names such as \"solenoid\"")
+def find_valve_file(name: str, here: Path) -> Path | None:
+    """The valve TOML a machine file's ``name`` stands for (``valves/<name>.toml``, or next to the machine
+    file in ``here``, or a path), or None."""
     cands = [here / name, Path(name)] if name.endswith(".toml") else [valves_dir() / f"{name}.toml",
                                                                      here / f"{name}.toml"]
-    for c in cands:
-        if c.is_file():
-            d = read_toml(c, f"valve file {name}")
-            check_valve_file(f"valves/{c.name}" if c.parent == valves_dir() else c.name, d)
-            d.setdefault("name", Path(name).stem)
-            return d
-    raise InputError("valve_files", name, f"a valve in {valves_dir()} or a path to a valve TOML")
+    return next((c for c in cands if c.is_file()), None)
+
+
+def valve_label(path: Path) -> str:
+    """How messages name a valve file: ``valves/solenoid.toml`` for a built-in one, else its file name."""
+    return f"valves/{path.name}" if path.parent == valves_dir() else path.name
+
+
+def load_valve_file(name: str, here: Path, where: str = "valve_files") -> dict:
+    """A valve TOML by name or path (:func:`find_valve_file`). ``where`` names the key that gave the name,
+    with its file (``uniflow.toml: valve_files[0]``), for the error."""
+    if not isinstance(name, str) or not name:
+        raise InputError(where, name, "valve names such as \"solenoid\"")
+    c = find_valve_file(name, here)
+    if c is None:
+        raise InputError(where, name, f"a valve in {valves_dir()} or a path to a valve TOML")
+    d = read_toml(c, f"valve file {name}")
+    check_valve_file(valve_label(c), d)
+    d.setdefault("name", Path(name).stem)
+    return d

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import InputError
 from ..parameter import Parameter, check_range, is_number
 from .builders import BUILDERS
-from .files import FileNumbers, calibration_entry, load_valve_file, read_toml
+from .files import FileNumbers, calibration_entry, find_valve_file, load_valve_file, read_toml, valve_label
 from .locations import geometries_dir
 from .sampled import OperatingPoint, SampledMachine
 from .file_check import check_machine_file
@@ -51,13 +51,15 @@ class MachineSpec:
 
     # valves referenced by the machine: their calibration parameters become the machine's, prefixed
     def _load_valves(self) -> None:
-        names = set(self.data.get("valve_files", []))
-        for n in list(names):
-            vd = load_valve_file(n, self.path.parent)
+        for i, n in enumerate(self.data.get("valve_files", [])):
+            if n in self.valves:
+                continue
+            vd = load_valve_file(n, self.path.parent, f"{self.label}: valve_files[{i}]")
             self.valves[n] = vd
             ref = vd.get("reference_valve")
             if ref and ref not in self.valves:
-                self.valves[ref] = load_valve_file(ref, self.path.parent)
+                self.valves[ref] = load_valve_file(
+                    ref, self.path.parent, f"{valve_label(find_valve_file(n, self.path.parent))}: reference_valve")
         for vname, vd in self.valves.items():
             for pname, d in (vd.get("calibration") or {}).items():
                 self.calibration[f"{vname}_{pname}"] = calibration_entry(f"valves/{vname}.toml", pname, d)
