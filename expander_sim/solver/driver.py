@@ -27,7 +27,8 @@ class SolverSettings:
     max_cycles: int = 200
     tol_cycle: float = 1e-4     # relative change of cycle work and mass flow between cycles
     tol_mass: float = 1e-5      # |m_in - m_out| / m_in over the converged cycle
-    tol_energy: float = 1e-5    # energy residual over the converged cycle, relative to m_in * dh_isentropic
+    tol_energy: float = 1e-5    # energy residual over the converged cycle, relative to the larger of m_in * dh_s,
+    #                             |Q| and |W| (_cycle_figures)
     out_step_deg: float = 1.0   # resolution of the recorded traces [shaft deg]
     # "auto": explicit Dormand-Prince unless a cycle costs more than auto_rhs_per_deg right-hand sides
     # per shaft degree (stiffness: a small chamber on a wide-open port), then Rosenbrock for the rest
@@ -62,7 +63,7 @@ class CycleResult:
     H_in_J: float
     H_out_J: float
     mass_balance_rel: float     # (m_in - m_out) / m_in
-    energy_balance_rel: float   # (H_in - H_out + Q - W) / (m_in * dh_s)
+    energy_balance_rel: float   # (H_in - H_out + Q - W) / max(m_in * dh_s, |Q|, |W|)
     conservation_mass_rel: float   # (m_in - m_out - d m_stored) / m_in: round-off only
     conservation_energy_rel: float
     n_steps: int
@@ -105,7 +106,8 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
 
     ``supply``/``exhaust`` list the indices of the paths whose end a is the supply reservoir / whose end
     b is the exhaust reservoir (mass in = their net a -> b flow). ``dh_s`` [J/kg] is the
-    isentropic enthalpy drop that scales the energy residual.
+    isentropic enthalpy drop that scales the energy residual (with the cycle's heat and work: see
+    :func:`_cycle_figures`).
 
     With ``traces`` one more cycle is integrated from the settled state and recorded on the
     ``out_step_deg`` grid (``theta``, ``states``, ``flows``); without it the run stops at the converged
@@ -371,7 +373,13 @@ def _cycle_figures(y0: np.ndarray, y1: np.ndarray, lay: Layout, supply: list[int
     W = float(work.sum())
     Q = float(heat.sum())
     m_scale = max(abs(m_in), 1e-300)
-    e_scale = max(abs(m_in * dh_s), 1e-300)
+    # the energy residual relative to the largest energy the cycle converts: the isentropic work of the mass
+    # admitted, or the heat exchanged with the wall or the work where they are larger. With the exhaust at
+    # the supply pressure dh_s -> 0 while the heat a condensing wall takes does not, and a residual over
+    # m_in dh_s alone would ask the cycle to close to 1e-5 of next to nothing (a Wankel at 7.991 / 7.99 bar:
+    # dh_s ~ 25 J/kg, m_in dh_s ~ 2 mJ against ~170 J of heat; 118 cycles, tightened four times, to settle
+    # the integration noise below that)
+    e_scale = max(abs(m_in * dh_s), abs(Q), abs(W), 1e-300)
     return {
         "work_J": W, "work_chamber_J": work.copy(), "heat_J": heat.copy(),
         "path_mass_kg": path_m.copy(), "path_enthalpy_J": path_h.copy(),

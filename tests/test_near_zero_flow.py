@@ -1,0 +1,65 @@
+"""The exhaust at the supply pressure (issue 13, found by the full fuzz): the isentropic drop dh_s -> 0,
+while the heat a condensing wall takes from the steam does not. The energy residual was relative to
+m_in dh_s alone, so the cycle had to close to 1e-5 of a few millijoules against ~170 J of heat; the
+driver tightened its steps four times over 118 cycles (78 s in the fuzz, over its 60 s limit) to get the
+integration noise below that. The residual is now relative to the largest energy the cycle converts
+(m_in dh_s, |Q| or |W|), and such a case settles in a few dozen cycles, still balanced."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from expander_sim.api import run_case
+from expander_sim.losses.wall_balance import REL_TOL, TOL_W
+from expander_sim.solver.driver import SolverSettings, _cycle_figures
+from expander_sim.solver.state import Layout
+
+PSI = 6894.757293168  # Pa
+
+
+def _figures(dh_s: float, Q: float, W: float, residual: float) -> dict:
+    """One chamber, a supply path (0) and an exhaust path (1): 1 g in and out, an energy residual
+    ``residual`` [J] on top of H_in - H_out + Q - W = 0."""
+    lay = Layout(1, 2)
+    y0, y1 = np.zeros(lay.size), np.zeros(lay.size)
+    y1[lay.path_mass] = [1e-3, 1e-3]
+    H_in = 2800.0
+    y1[lay.path_enthalpy] = [H_in, H_in + Q - W - residual]
+    y1[lay.heat] = Q
+    y1[lay.work] = W
+    return _cycle_figures(y0, y1, lay, [0], [1], dh_s)
+
+
+def test_energy_residual_relative_to_the_isentropic_work_when_it_is_the_largest():
+    # a working expander: 1 g through a 300 kJ/kg drop is 300 J, more than its 150 J of work and 20 J of heat
+    f = _figures(dh_s=3e5, Q=-20.0, W=150.0, residual=3e-3)
+    assert f["energy_balance_rel"] == pytest.approx(3e-3 / 300.0)
+
+
+def test_energy_residual_relative_to_the_heat_when_the_drop_vanishes():
+    # the exhaust at the supply pressure: 25 J/kg of drop (25 mJ) against 170 J of heat to the wall
+    f = _figures(dh_s=25.0, Q=-170.0, W=0.01, residual=1.7e-3)
+    assert f["energy_balance_rel"] == pytest.approx(1e-5)
+    # and a residual that is large against the heat is still reported as such
+    assert _figures(dh_s=25.0, Q=-170.0, W=0.01, residual=1.0)["energy_balance_rel"] == pytest.approx(1.0 / 170.0)
+
+
+@pytest.mark.parametrize("geometry,p_exhaust,max_cycles", [
+    ("wankel", 7.99e5, 60),      # the fuzz's case (118 cycles, 78 s before)
+    ("wankel", 7.991e5, 60),     # 3 Pa below the supply
+    ("uniflow", 7.99e5, 150),
+    ("counterflow", 7.99e5, 150),
+])
+def test_exhaust_at_the_supply_pressure_settles_balanced(geometry, p_exhaust, max_cycles):
+    """``expsim run --geometry=wankel --fluid=steam --p=115.9psi --rpm=50 --p-exhaust=7.99bar --losses=all
+    --close=0`` and its like on the piston machines: converged within a bounded number of cycles (not by
+    running out of them), with the mass and energy residuals and the wall's heat balance closed."""
+    r = run_case(geometry=geometry, fluid="steam", p_supply=115.9 * PSI, rpm=50.0, p_exhaust=p_exhaust,
+                 losses="all", close_deg=0.0)
+    s = SolverSettings()
+    assert r.converged and r.convergence_reason is None, r.convergence_reason
+    assert r.cycles <= max_cycles < s.max_cycles
+    assert abs(r.mass_balance_rel) <= s.tol_mass and abs(r.energy_balance_rel) <= s.tol_energy
+    q_gas, q_fric = r.wall_heat_gas_W, r.wall_heat_friction_W
+    assert abs(q_gas + q_fric - r.wall_heat_ambient_W) <= TOL_W + REL_TOL * (abs(q_gas) + abs(q_fric))
+    assert abs(r.wall_balance_residual_W) <= TOL_W + REL_TOL * (abs(q_gas) + abs(q_fric))
