@@ -16,7 +16,7 @@ Runs:
                                                       # user machines + 12 API cases)
   python -m pytest -q -m fuzz tests/test_fuzz_cli.py  # full: 8,000 hostile + 2,000 valid CLI cases,
                                                       # 500 random user machines and 1,000 API cases,
-                                                      # random (about 45 min on one core)
+                                                      # random (about 11 min here, 2 cores)
 Failure classes that are known and owned elsewhere (KNOWN) are reported but tolerated by the fuzz; each
 is pinned by an xfail(strict=True) test below, so fixing one turns its test into an XPASS failure: then
 delete the xfail marker and its KNOWN entry. KNOWN is empty now: the converged/residual, reversed-flow
