@@ -24,6 +24,37 @@ def test_covariance_is_gauss_newton_when_the_range_is_wide():
     assert C == pytest.approx(ref, rel=1e-6)
 
 
+def test_prediction_interval_covers_new_measurements_at_its_confidence():
+    # Monte Carlo of the textbook regression prediction interval: y = a + b t + N(0, 0.1^2), 20 points,
+    # a new measurement at t = 0.7 falls in y_hat -+ z sqrt(g^T C g + s^2) ~95 % of the time (t-quantile of
+    # 18 dof: 93.7 %); the parameters' part alone covers far less
+    rng = np.random.default_rng(4)
+    t = np.linspace(0.0, 1.0, 20)
+    X = np.column_stack([np.ones_like(t), t])
+    g = np.array([1.0, 0.7])
+    z = 1.959964
+    hit, hit_params_only, n = 0, 0, 4000
+    for _ in range(n):
+        y = 1.0 + 2.0 * t + rng.normal(0.0, 0.1, t.size)
+        beta, *_ = np.linalg.lstsq(X, y, rcond=None)
+        r = X @ beta - y
+        C = uncertainty.covariance(X, r, np.array([-1e6, -1e6]), np.array([1e6, 1e6]))
+        s2 = uncertainty.discrepancy_variance(r, t.size, 2)
+        y_new = 1.0 + 2.0 * 0.7 + rng.normal(0.0, 0.1)
+        y_hat = g @ beta
+        hit += abs(y_new - y_hat) <= z * np.sqrt(uncertainty.linear_variance(g, C) + s2)
+        hit_params_only += abs(y_new - y_hat) <= z * np.sqrt(uncertainty.linear_variance(g, C))
+    assert 0.92 <= hit / n <= 0.96
+    assert hit_params_only / n < 0.6
+
+
+def test_discrepancy_variance_shares_the_degrees_of_freedom():
+    # one quantity of 10 points among 40 fitted with 8 parameters: mean square x 40/32
+    e = np.full(10, 0.2)
+    assert uncertainty.discrepancy_variance(e, 40, 8) == pytest.approx(0.04 * 40 / 32)
+    assert uncertainty.discrepancy_variance([], 40, 8) == 0.0
+
+
 def test_unidentified_parameter_keeps_the_variance_of_its_range():
     # the second parameter does not move any residual: its variance is that of a uniform over [lo, hi]
     J = np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])

@@ -49,6 +49,22 @@ def covariance(J: np.ndarray, r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> 
     return np.linalg.inv(J.T @ J / s2 + P0)
 
 
+def discrepancy_variance(errors: Sequence[float], m: int, n: int) -> float:
+    """Relative variance of the model's own misfit for one quantity of one machine-and-valve pair [-]:
+    s_k^2 = (sum of e_i^2 / m_k) m / (m - n), the mean square of its m_k relative fit errors e_i = (sim_i -
+    meas_i) / scale_i, with the degrees of freedom the fit's n parameters used among all its m points shared
+    in proportion (s^2 = r^T r / (m - n) for a single quantity). The variance a new measurement has about
+    the model's prediction beyond the parameters' own, g^T C g: the textbook prediction interval of a
+    regression, var(y_new - y_hat) = sigma^2 + g^T C g (Seber & Wild, Nonlinear Regression, Wiley 1989,
+    section 5.1, eq. 5.8; Draper & Smith, Applied Regression Analysis, 3rd ed. 1998, section 3.1). No
+    errors: 0 (nothing to estimate it from)."""
+    e = np.asarray(errors, float)
+    if e.size == 0:
+        return 0.0
+    dof = m / (m - n) if m > n else 1.0
+    return float(np.mean(e * e)) * dof
+
+
 def linear_variance(g: np.ndarray, C: np.ndarray) -> float:
     """Variance of a prediction from the parameters, linearised: var = g^T C g."""
     g = np.asarray(g, float)
