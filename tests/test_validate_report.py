@@ -35,6 +35,15 @@ def test_json_intervals_and_records(capsys):
     for r in torque:
         assert r["torque_sim_lo_Nm"] < r["torque_sim_Nm"] < r["torque_sim_hi_Nm"]
         assert r["T_wall_K"] in (303.0, 393.0)  # imposed per series (operating_conditions.csv)
+    # a prediction interval: at least z x the series' own rms misfit against the p-V torques it was fitted on
+    # (the joint fit's targets), whatever the parameters' and the supply pressure's parts add
+    for fluid in ("steam", "nitrogen"):
+        rs = [r for r in torque if r["fluid"] == fluid and r["status"] == "measured"]
+        rms = (sum(r["error_sim_vs_pv"] ** 2 for r in rs) / len(rs)) ** 0.5
+        for r in torque:
+            if r["fluid"] == fluid:
+                half = (r["torque_sim_hi_Nm"] - r["torque_sim_lo_Nm"]) / 2
+                assert half >= 1.959964 * rms * max(abs(r["torque_sim_Nm"]), 0.1) * (1 - 1e-9)
 
 
 def test_cross_json_names_the_excluded_series(capsys):

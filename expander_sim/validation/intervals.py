@@ -5,7 +5,8 @@ dryness tables runs once at its calibrated values ("base"), once per fitted para
 machine-and-valve pair moved by a finite-difference step, at both ends of its supply-pressure range, and at
 p + p_atm (the gauge reading, a separate sensitivity). From these: the sensitivities g = dy/dx of each
 prediction, each pair's parameter covariance from its calibration points (the same runs: a calibration
-point is a validation point), and the interval y -+ z sqrt(g^T C g + var_p) (uncertainty.py). The numbers
+point is a validation point), the model's own misfit variance s^2 on those points per quantity, and the
+prediction interval y -+ z sqrt(g^T C g + var_p + s^2 scale^2) (uncertainty.py). The numbers
 come from ``validation_data/uncertainty.toml``.
 """
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from . import data, joint, uncertainty
-from .calibrate import calibrated_targets, condition_key, fit_plan, fit_points
+from .calibrate import TORQUE_FLOOR_NM, calibrated_targets, condition_key, fit_plan, fit_points
 from .compare import simulate_tasks
 
 QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brake_Nm",
@@ -82,6 +83,8 @@ class Predictions:
         self.z = settings["confidence"]["z"]
         self.cov: dict[tuple, np.ndarray | None] = {}
         self.cov_info: dict[tuple, dict] = {}
+        # (machine, inlet, fluid, quantity) -> the model's own relative misfit variance on its fit points
+        self.discrepancy: dict[tuple, float] = {}
         self.joint = joint.load_plan()
         self._joint_cov: tuple[list[str], np.ndarray] | None | bool = False  # not computed yet
         for machine, inlet in sorted({(k[0], k[1]) for k in points}):
@@ -101,7 +104,7 @@ class Predictions:
         plan = fit_plan(spec, inlet)
         pts = fit_points(machine, inlet, plan["series"], plan["mass_flow_weight"], plan["torque_series"],
                          calibrated_targets(spec, inlet))
-        J, r = [], []
+        J, r, errors = [], [], []
         for p in pts:
             pr = self.points.get(condition_key(p["row"]))
             if pr is None:
@@ -111,7 +114,9 @@ class Predictions:
                 return None
             J.append(p["weight"] * g / p["scale"])
             r.append(p["weight"] * (y - p["meas"]) / p["scale"])
+            errors.append((p, (y - p["meas"]) / p["scale"]))
         pars = fitted_parameters(spec, inlet)
+        self._store_discrepancy(errors, len(r), len(pars))
         lo = np.array([q["lo"] for q in pars])
         hi = np.array([q["hi"] for q in pars])
         C = uncertainty.covariance(np.array(J), np.array(r), lo, hi)
@@ -140,7 +145,7 @@ class Predictions:
         ``cov_info["skipped"]``."""
         pars = joint.parameters(self.joint, specs)
         names = list(pars)
-        J, r = [], []
+        J, r, errors = [], [], []
         self._joint_skipped = 0
         for p in joint.fit_points(self.joint):
             pr = self.points.get(condition_key(p["row"]))
@@ -155,19 +160,40 @@ class Predictions:
                 row[names.index(q["joint"])] = gj
             J.append(p["weight"] * row / p["scale"])
             r.append(p["weight"] * (y - p["meas"]) / p["scale"])
+            errors.append((p, (y - p["meas"]) / p["scale"]))
         self._joint_m = len(r)
+        self._store_discrepancy(errors, len(r), len(names))
         lo = np.array([pars[n].min for n in names])
         hi = np.array([pars[n].max for n in names])
         return names, uncertainty.covariance(np.array(J), np.array(r), lo, hi)
 
+    def _store_discrepancy(self, errors: list[tuple[dict, float]], m: int, n: int) -> None:
+        """Each series' and quantity's misfit variance (uncertainty.discrepancy_variance) from the fit points'
+        relative errors; the fit's n parameters spent over all its m points. By fluid as well as pair: the
+        model's physics differs between steam (condensation, the hot valve seat) and a dry gas, and one
+        pair's steam and nitrogen misfits differ by up to ten times (the counter-flow's)."""
+        by: dict[tuple, list[float]] = {}
+        for p, e in errors:
+            r = p["row"]
+            by.setdefault((r["machine"], r["inlet"], r["fluid"], p["kind"]), []).append(e)
+        for k, es in by.items():
+            self.discrepancy[k] = uncertainty.discrepancy_variance(es, m, n)
+
     def interval(self, quantity: str, row: dict) -> tuple[float | None, float | None]:
-        """The 95 % interval of the prediction (None, None where a run it needs failed)."""
+        """The 95 % prediction interval (None, None where a run it needs failed): the supply pressure's
+        range, the parameters' covariance and the model's own misfit on the fit points of this quantity in
+        the same pair and fluid (uncertainty.discrepancy_variance, relative to the scale the fit used: |y|, for the torque
+        at least the transducer's 0.1 N m)."""
         pr = self.points[condition_key(row)]
         y = pr.value(quantity)
         ya, yb = pr.value(quantity, pr.p_lo), pr.value(quantity, pr.p_hi)
         if y is None or ya is None or yb is None:
             return None, None
         variances = [uncertainty.uniform_input_variance(ya, yb)]
+        s2 = self.discrepancy.get((row["machine"], row["inlet"], row["fluid"], quantity))
+        if s2:
+            scale = max(abs(y), TORQUE_FLOOR_NM) if quantity.startswith("torque") else abs(y)
+            variances.append(s2 * scale * scale)
         C = self.cov.get((row["machine"], row["inlet"]))
         if pr.params:
             g = pr.gradient(quantity)
