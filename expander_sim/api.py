@@ -15,9 +15,9 @@ from .fluids import get_fluid
 from .losses.friction import friction_torque
 from .losses.wall_balance import balance_wall
 from .result import Result, make_result
-from .solver.driver import CycleResult, SolverSettings, solve_cycles
+from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
 
-__all__ = ["LOSS_NAMES", "Result", "parse_losses", "run_case", "sweep"]
+__all__ = ["LOSS_NAMES", "Result", "WarmStart", "parse_losses", "run_case", "run_case_state", "sweep"]
 
 
 def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 10e5, rpm: float = 600.0,
@@ -27,7 +27,7 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
              calibrated: bool = True, traces: bool = False, settings: SolverSettings | None = None,
              progress: Callable | None = None, superheat: float | None = None, wall: str | None = None,
              T_ambient: float | None = None, exhaust_open_deg: float | None = None,
-             exhaust_close_deg: float | None = None) -> Result:
+             exhaust_close_deg: float | None = None, start: WarmStart | None = None) -> Result:
     """Simulate one operating point to cyclic steady state and return its :class:`Result`.
 
     ``geometry`` is a built-in machine name, a TOML path or a loaded MachineSpec; ``p_supply``/``p_exhaust``
@@ -45,17 +45,27 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
     of a machine that has one (the counter-flow), read as its exhaust table is (``operation.exhaust_timing``:
     the shipped counter-flow's are both angles after TDC, App. Table 18); on any other machine they are an
     InputError.
+
+    ``start`` (:class:`~expander_sim.solver.driver.WarmStart`, from :func:`run_case_state` of a nearby
+    case): the cycles start from its chamber states (and a wall heat balance from its wall temperature)
+    instead of the cold start; the same cyclic steady state within the convergence tolerances, in fewer
+    cycles.
     """
+    kw = dict(locals())
+    return run_case_state(**kw)[0]
+
+
+def run_case_state(start: WarmStart | None = None, traces: bool = False, settings: SolverSettings | None = None,
+                   progress: Callable | None = None, T_ambient: float | None = None,
+                   **case_kw) -> tuple[Result, WarmStart]:
+    """:func:`run_case` (same keywords) and the converged cycle's end state, to warm-start nearby cases."""
     t0 = time.perf_counter()
-    case = assemble(geometry=geometry, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=inlet, T_supply=T_supply,
-                    p_exhaust=p_exhaust, open_deg=open_deg, close_deg=close_deg, losses=losses, T_wall=T_wall,
-                    heat_model=heat_model, params=params, calibrated=calibrated, superheat=superheat, wall=wall,
-                    exhaust_open_deg=exhaust_open_deg, exhaust_close_deg=exhaust_close_deg)
+    case = assemble(**case_kw)
     sup, n = case.supply, case.sm.n_ch
 
     def solve_at(T_w: float | None, warm: CycleResult | None = None,
                  wall_step: Callable | None = None) -> CycleResult:
-        """Cyclic steady state at wall temperature T_w [K], started from ``warm``'s end state; with
+        """Cyclic steady state at wall temperature T_w [K], started from ``warm``'s end state (or ``start``); with
         ``wall_step`` (losses.wall_balance.CycleWallBalance) the wall temperature it gives after a cycle
         applies from the next cycle on."""
         mach = case.mach if T_w == case.T_wall else with_wall(case, T_w)
@@ -64,9 +74,14 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
             def on_cycle(cycle) -> tuple:
                 T_next, closed = wall_step(cycle)
                 return (None if T_next is None else with_wall(case, T_next)), closed
-        y0 = case.y0 if warm is None or warm.y_end is None else warm.y_end[:3 * n]
+        if warm is not None and warm.y_end is not None:
+            y0, method = warm.y_end[:3 * n], warm.method
+        elif start is not None:  # no end state of this case yet: the nearby case's
+            y0, method = start.chambers, start.method
+        else:
+            y0, method = case.y0, None
         st = settings or SolverSettings()
-        if warm is not None and warm.method == "stiff" and st.method == "auto":
+        if method == "stiff" and st.method == "auto":
             # the same cycle at a nearby wall temperature: it needed the stiff method, so start with it
             # instead of spending the explicit budget again (about 30 % of a uni-flow wall-balance run)
             st = replace(st, method="stiff")
@@ -82,12 +97,15 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
     balance: dict = {}
     T_w = case.T_wall
     if case.wall_solved:
+        if start is not None and start.T_wall is not None:
+            T_w = start.T_wall
         T_w, res, torque_f, balance = balance_wall(solve_at, friction_of, case.spec.data, case.mach.omega, T_w,
                                                    sup.T, T_ambient)
     else:
         res = solve_at(T_w)
         torque_f = friction_of(res)
-    return make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance)
+    return (make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance),
+            WarmStart.of(res, T_w if case.wall_solved else None))
 
 
 def _sweep_point(kw: dict) -> dict | SolverError:

@@ -82,6 +82,24 @@ class CycleResult:
     convergence_reason: str | None = None  # None when converged, else why not (one short line)
 
 
+@dataclass(frozen=True)
+class WarmStart:
+    """A converged cycle's end state to start a nearby case from (a finite-difference step of one of its
+    parameters or of its supply pressure): it then settles in a few cycles instead of a cold solve, to the
+    same cyclic steady state within the convergence tolerances. ``chambers`` is the controlled head of the
+    state vector (m, U, film per chamber), ``method`` the integrator the cycle needed, ``T_wall`` [K] its
+    wall temperature (the first guess of a wall heat balance; None when imposed)."""
+
+    chambers: np.ndarray
+    method: str
+    T_wall: float | None = None
+
+    @classmethod
+    def of(cls, res: "CycleResult", T_wall: float | None = None) -> "WarmStart":
+        n = res.work_chamber_J.shape[0]
+        return cls(res.y_end[:Layout(n, 0).controlled.stop].copy(), res.method, T_wall)
+
+
 def reference_scales(mach: MachineArrays, rho_ref: float, e_ref: float) -> np.ndarray:
     """Absolute tolerance scale of the controlled states (mass, energy, film) [kg, J, kg]."""
     n = mach.V.shape[0]

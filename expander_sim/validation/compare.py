@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Iterable
 
-from ..api import Result, run_case
+from ..api import Result, WarmStart, run_case_state
 from ..machine import load_machine
 from ..solver.driver import SolverSettings
 from . import data
@@ -33,29 +33,41 @@ def simulate(row: dict, spec=None, params: dict | None = None, settings: SolverS
              traces: bool = False, calibrated: bool = True, p_supply_bar: float | None = None) -> Result:
     """Run one measured (or blind) point of ``torque.csv``/``mass_flow.csv`` at its series' conditions;
     ``p_supply_bar`` runs it at another supply pressure (the series' other conditions kept: a sensitivity)."""
+    return simulate_state(row, spec, params, settings, traces, calibrated, p_supply_bar)[0]
+
+
+def simulate_state(row: dict, spec=None, params: dict | None = None, settings: SolverSettings | None = None,
+                   traces: bool = False, calibrated: bool = True, p_supply_bar: float | None = None,
+                   start: WarmStart | None = None) -> tuple[Result, WarmStart]:
+    """:func:`simulate` from ``start`` (a nearby run's end state, or the cold start), with its end state."""
     kw = series_conditions(row["machine"], row["inlet"], row["fluid"], row["p_supply_bar"])
     if p_supply_bar is not None:
         kw["p_supply"] = p_supply_bar * 1e5
     if spec is not None:
         kw["geometry"] = spec
-    return run_case(rpm=float(row["rpm"]), params=params, settings=settings, traces=traces,
-                    calibrated=calibrated, **kw)
+    return run_case_state(rpm=float(row["rpm"]), params=params, settings=settings, traces=traces,
+                          calibrated=calibrated, start=start, **kw)
 
 
 # the figures of a run that the validation tables use (all a worker sends back)
 FIGURES = ("torque_indicated_Nm", "torque_brake_Nm", "converged", "mass_flow_kg_s", "exhaust_quality", "T_wall_K")
 
 
-def _figures(row: dict, spec, catch: bool, params: dict | None = None, p_supply_bar: float | None = None) -> dict:
-    """Simulate one point (``params`` overriding calibrated values, ``p_supply_bar`` the supply pressure);
-    a failure (``catch``) becomes ``{"error_message": ...}``, reported, never hidden."""
+def _figures(row: dict, spec, catch: bool, params: dict | None = None, p_supply_bar: float | None = None,
+             start: WarmStart | None = None, keep_state: bool = False) -> dict:
+    """Simulate one point (``params`` overriding calibrated values, ``p_supply_bar`` the supply pressure,
+    from ``start``); a failure (``catch``) becomes ``{"error_message": ...}``, reported, never hidden.
+    ``keep_state``: the end state (``"state"``) and the run's wall time (``"wall_time_s"``) as well."""
     try:
-        res = simulate(row, spec=spec, params=params, p_supply_bar=p_supply_bar)
+        res, state = simulate_state(row, spec=spec, params=params, p_supply_bar=p_supply_bar, start=start)
     except Exception as e:  # noqa: BLE001
         if not catch:
             raise
         return {"error_message": str(e)}
-    return {**{k: getattr(res, k) for k in FIGURES}, "error_message": None}
+    figs = {**{k: getattr(res, k) for k in FIGURES}, "error_message": None}
+    if keep_state:
+        figs.update(state=state, wall_time_s=res.wall_time_s)
+    return figs
 
 
 _WORKER_SPECS: dict[str, object] = {}  # per worker process: each machine file parsed and checked once
@@ -68,27 +80,27 @@ def worker_spec(machine: str):
     return _WORKER_SPECS[machine]
 
 
-def _figures_in_worker(task: tuple[dict, bool, dict | None, float | None]) -> dict:
-    row, catch, params, p_bar = task
-    return _figures(row, worker_spec(row["machine"]), catch, params, p_bar)
+def _figures_in_worker(task: tuple) -> dict:
+    row, catch, keep_state, params, p_bar, *start = task
+    return _figures(row, worker_spec(row["machine"]), catch, params, p_bar, *start, keep_state=keep_state)
 
 
-def simulate_tasks(tasks: list[tuple[dict, dict | None, float | None]], spec_for: Callable | None = None,
-                   executor=None, progress: Callable | None = None, catch: bool = False) -> list[dict]:
-    """:func:`_figures` of every ``(row, params, p_supply_bar)``, in order: in this process (machines from
-    ``spec_for``) or on an :class:`~expander_sim.executor.Executor` (each worker loads the machine files
-    itself). ``progress(i, n, row)`` as each run finishes."""
+def simulate_tasks(tasks: list[tuple], spec_for: Callable | None = None, executor=None,
+                   progress: Callable | None = None, catch: bool = False, keep_state: bool = False) -> list[dict]:
+    """:func:`_figures` of every ``(row, params, p_supply_bar)`` or ``(row, params, p_supply_bar, start)``,
+    in order: in this process (machines from ``spec_for``) or on an :class:`~expander_sim.executor.Executor`
+    (each worker loads the machine files itself). ``progress(i, n, row)`` as each run finishes."""
     n = len(tasks)
     if executor is None or executor.kind == "serial":
         out = []
-        for i, (r, params, p_bar) in enumerate(tasks):
-            out.append(_figures(r, spec_for(r["machine"]) if spec_for else None, catch, params, p_bar))
+        for i, (r, params, p_bar, *start) in enumerate(tasks):
+            out.append(_figures(r, spec_for(r["machine"]) if spec_for else None, catch, params, p_bar, *start,
+                                keep_state=keep_state))
             if progress:
                 progress(i, n, r)
         return out
     done = (lambda i, _res: progress(i, n, tasks[i][0])) if progress else None
-    return executor.map(_figures_in_worker, [(r, catch, params, p_bar) for r, params, p_bar in tasks],
-                        on_done=done)
+    return executor.map(_figures_in_worker, [(t[0], catch, keep_state, *t[1:]) for t in tasks], on_done=done)
 
 
 def simulate_rows(rows: list[dict], spec_for: Callable | None = None, executor=None,

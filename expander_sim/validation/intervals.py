@@ -225,11 +225,32 @@ def plan_tasks(rows: list[dict], specs: Callable, settings: dict | None = None) 
 
 
 def run_predictions(rows: list[dict], specs: Callable, executor=None, progress: Callable | None = None,
-                    settings: dict | None = None) -> Predictions:
-    """Run every distinct operating point of ``rows`` with its perturbations (module docstring)."""
+                    settings: dict | None = None, warm: bool = True) -> Predictions:
+    """Run every distinct operating point of ``rows`` with its perturbations (module docstring).
+
+    Two flat task lists on ``executor``: the base runs (cold-started, as ``expsim run`` would), then every
+    step and pressure-end run, each started from its point's converged base state (``warm``; a few cycles
+    instead of a cold solve, the same cyclic steady state within the convergence tolerances, so the
+    sensitivities within the finite-difference noise: tests/test_intervals_warm.py), the longest points'
+    runs first so that no worker idles at the end. ``warm=False``: every run cold-started."""
     settings = settings or uncertainty.load_settings()
     tasks, slots, points = plan_tasks(rows, specs, settings)
-    figs = simulate_tasks(tasks, specs, executor, progress, catch=True)
+    if not warm:
+        figs = simulate_tasks(tasks, specs, executor, progress, catch=True)
+    else:
+        n = len(tasks)
+        base = [j for j, s in enumerate(slots) if s[1] == "base"]
+        figs = [None] * n
+        for j, fig in zip(base, simulate_tasks([tasks[j] for j in base], specs, executor,
+                                               progress and (lambda i, _n, r: progress(i, n, r)), catch=True,
+                                               keep_state=True)):
+            figs[j] = fig
+        start = {slots[j][0]: (figs[j].pop("state", None), figs[j].pop("wall_time_s", 0.0)) for j in base}
+        rest = sorted((j for j, s in enumerate(slots) if s[1] != "base"), key=lambda j: -start[slots[j][0]][1])
+        for j, fig in zip(rest, simulate_tasks([(*tasks[j], start[slots[j][0]][0]) for j in rest], specs, executor,
+                                               progress and (lambda i, _n, r: progress(len(base) + i, n, r)),
+                                               catch=True)):
+            figs[j] = fig
     for (k, which, i), fig in zip(slots, figs):
         pr = points[k]
         if which == "param":
