@@ -184,7 +184,8 @@ class Predictions:
 
 def with_joint_rows(rows: list[dict]) -> list[dict]:
     """``rows`` plus every fit point row of the joint fit when one of ``rows`` is a joint member: the joint
-    covariance (hence any member's interval) needs the sensitivities of all of them."""
+    covariance (hence any member's interval) needs the sensitivities of all of them. The rows added are
+    marked ``covariance_only``: their parameter steps are run, not their own interval's pressure ends."""
     plan = joint.load_plan()
     if plan is None or not any(plan.member(r["machine"], r["inlet"]) for r in rows):
         return rows
@@ -193,13 +194,14 @@ def with_joint_rows(rows: list[dict]) -> list[dict]:
     for p in joint.fit_points(plan):
         k = condition_key(p["row"])
         if k not in have:
-            extra.setdefault(k, p["row"])
+            extra.setdefault(k, {**p["row"], "covariance_only": True})
     return rows + list(extra.values())
 
 
 def plan_tasks(rows: list[dict], specs: Callable, settings: dict | None = None) -> tuple[list, list, dict]:
     """The runs of every distinct operating point of ``rows``: ``(row, params, p_supply_bar)`` tasks, the
-    slot each result fills, and the :class:`PointRuns` (results still empty)."""
+    slot each result fills, and the :class:`PointRuns` (results still empty). A ``covariance_only`` row
+    (:func:`with_joint_rows`) gets its base and parameter-step runs only."""
     settings = settings or uncertainty.load_settings()
     frac = settings["parameters"]["fd_step_fraction_of_range"]["value"]
     p_atm = settings["gauge_reading"]["p_atm_bar"]["value"]
@@ -218,6 +220,8 @@ def plan_tasks(rows: list[dict], specs: Callable, settings: dict | None = None) 
             pr.params.append({**q, "h": h, "fig": {}})
             tasks.append((r, {q["name"]: q["x"] + h}, None))
             slots.append((k, "param", i))
+        if r.get("covariance_only"):
+            continue
         for which, p in (("p_lo", pr.p_range[0]), ("p_hi", pr.p_range[1]), ("gauge", r["p_supply_bar"] + p_atm)):
             tasks.append((r, None, p))
             slots.append((k, which, None))
