@@ -5,11 +5,14 @@ steady state, :mod:`expander_sim.losses.friction` the friction torque, :mod:`exp
 """
 from __future__ import annotations
 
+import hashlib
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Callable, Iterable, Iterator
 
-from .assemble import LOSS_NAMES, assemble, has_friction, parse_losses, with_wall
+import numpy as np
+
+from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, with_wall
 from .errors import InputError, SolverError
 from .fluids import get_fluid
 from .losses.friction import friction_torque
@@ -17,7 +20,7 @@ from .losses.wall_balance import balance_wall
 from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
 
-__all__ = ["LOSS_NAMES", "Result", "WarmStart", "parse_losses", "run_case", "run_case_state", "sweep"]
+__all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_state", "sweep"]
 
 
 def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 10e5, rpm: float = 600.0,
@@ -27,7 +30,7 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
              calibrated: bool = True, traces: bool = False, settings: SolverSettings | None = None,
              progress: Callable | None = None, superheat: float | None = None, wall: str | None = None,
              T_ambient: float | None = None, exhaust_open_deg: float | None = None,
-             exhaust_close_deg: float | None = None, start: WarmStart | None = None) -> Result:
+             exhaust_close_deg: float | None = None, start: RunState | None = None) -> Result:
     """Simulate one operating point to cyclic steady state and return its :class:`Result`.
 
     ``geometry`` is a built-in machine name, a TOML path or a loaded MachineSpec; ``p_supply``/``p_exhaust``
@@ -46,21 +49,56 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
     the shipped counter-flow's are both angles after TDC, App. Table 18); on any other machine they are an
     InputError.
 
-    ``start`` (:class:`~expander_sim.solver.driver.WarmStart`, from :func:`run_case_state` of a nearby
-    case): the cycles start from its chamber states (and a wall heat balance from its wall temperature)
-    instead of the cold start; the same cyclic steady state within the convergence tolerances, in fewer
-    cycles.
+    ``start`` (:class:`RunState`, from :func:`run_case_state` of a nearby case): the cycles start from its
+    converged chamber states (and a wall heat balance from its wall temperature) instead of the cold start;
+    the same cyclic steady state within the convergence tolerances, in fewer cycles.
     """
     kw = dict(locals())
     return run_case_state(**kw)[0]
 
 
-def run_case_state(start: WarmStart | None = None, traces: bool = False, settings: SolverSettings | None = None,
+@dataclass(frozen=True)
+class RunState:
+    """A converged run as the start of nearby cases (:func:`run_case_state`): its end state (``warm``), the
+    :func:`case_digest` of its case and its :class:`Result`."""
+
+    warm: WarmStart
+    digest: str
+    result: Result
+
+
+def case_digest(case: Case, options: tuple = ()) -> str:
+    """A digest of everything of ``case`` its solve and its :class:`Result` depend on: the kernel arrays, the
+    starting state, the scalars of the report, and the run's ``options`` (traces, solver settings, room
+    temperature). The run is deterministic, so two cases with the same digest give the same Result bit for
+    bit (a finite-difference step of a parameter the case does not use: the condensation coefficient of a
+    nitrogen run)."""
+    h = hashlib.sha256()
+    for a in (*case.mach, case.y0):
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype}{a.shape}".encode())
+        h.update(a.tobytes())
+    sm = case.sm
+    scalars = (case.spec.name, case.fluid.name, case.op, case.supply, case.h_s_out, case.dh_s, case.supply_paths,
+               case.exhaust_paths, case.labels, sorted(case.enabled), case.leak_names, case.T_wall, case.heat_model,
+               sorted(case.friction_params.items()), case.wall_solved, sm.info, sm.timing, sm.inlet,
+               sm.displacement_m3, sm.n_ch, options)
+    if case.wall_solved:  # the wall rows are packed again at each wall temperature tried
+        scalars += (sorted(case.heat_values.items()), case.spec.data.get("wall_balance"))
+    h.update(repr(scalars).encode())
+    return h.hexdigest()
+
+
+def run_case_state(start: RunState | None = None, traces: bool = False, settings: SolverSettings | None = None,
                    progress: Callable | None = None, T_ambient: float | None = None,
-                   **case_kw) -> tuple[Result, WarmStart]:
-    """:func:`run_case` (same keywords) and the converged cycle's end state, to warm-start nearby cases."""
+                   **case_kw) -> tuple[Result, RunState]:
+    """:func:`run_case` (same keywords) and its :class:`RunState`, to start nearby cases from. A case the
+    same as ``start``'s (:func:`case_digest`) is that run: its Result, not solved again."""
     t0 = time.perf_counter()
     case = assemble(**case_kw)
+    digest = case_digest(case, (traces, settings or SolverSettings(), T_ambient))
+    if start is not None and digest == start.digest:
+        return start.result, start
     sup, n = case.supply, case.sm.n_ch
 
     def solve_at(T_w: float | None, warm: CycleResult | None = None,
@@ -77,7 +115,7 @@ def run_case_state(start: WarmStart | None = None, traces: bool = False, setting
         if warm is not None and warm.y_end is not None:
             y0, method = warm.y_end[:3 * n], warm.method
         elif start is not None:  # no end state of this case yet: the nearby case's
-            y0, method = start.chambers, start.method
+            y0, method = start.warm.chambers, start.warm.method
         else:
             y0, method = case.y0, None
         st = settings or SolverSettings()
@@ -97,15 +135,15 @@ def run_case_state(start: WarmStart | None = None, traces: bool = False, setting
     balance: dict = {}
     T_w = case.T_wall
     if case.wall_solved:
-        if start is not None and start.T_wall is not None:
-            T_w = start.T_wall
+        if start is not None and start.warm.T_wall is not None:
+            T_w = start.warm.T_wall
         T_w, res, torque_f, balance = balance_wall(solve_at, friction_of, case.spec.data, case.mach.omega, T_w,
                                                    sup.T, T_ambient)
     else:
         res = solve_at(T_w)
         torque_f = friction_of(res)
-    return (make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance),
-            WarmStart.of(res, T_w if case.wall_solved else None))
+    result = make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance)
+    return result, RunState(WarmStart.of(res, T_w if case.wall_solved else None), digest, result)
 
 
 def _sweep_point(kw: dict) -> dict | SolverError:

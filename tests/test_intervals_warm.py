@@ -76,6 +76,9 @@ def test_warm_started_steps_give_the_cold_started_intervals():
         assert pw.base == pc.base  # the same cold-started run
         assert pw.base["error_message"] is None
         for quantity in ("torque", "mass_flow"):
+            if pc.params:  # a step the case does not use: exactly no change, warm or cold (api.case_digest)
+                gw, gc = pw.gradient(quantity), pc.gradient(quantity)
+                assert [g == 0.0 for g in gw] == [g == 0.0 for g in gc], (k, quantity, gw, gc)
             assert None not in (pw.value(quantity), pw.value(quantity, pw.p_lo), pw.value(quantity, pw.p_hi))
             c_scale = _c_scale(pc, quantity, z)
             for part in ("pressure", "parameters") if pc.params else ("pressure",):
@@ -86,3 +89,23 @@ def test_warm_started_steps_give_the_cold_started_intervals():
                     assert abs(bw - bc) <= TOL_HALF_WIDTH * hw, (k, quantity, part, iw, ic)
                 checked += 1
     assert checked == 2 * (2 * len(POINTS) - 1)  # one pair without fitted parameters
+
+
+def test_a_step_the_case_does_not_use_is_the_base_run():
+    """A nitrogen run has no condensation: a step of the condensation coefficient leaves every input of the
+    solve as it was (api.case_digest), so the run is the base run itself (its sensitivity exactly 0, as a
+    cold-started run gives it); a step of a parameter it uses is solved."""
+    from expander_sim.api import run_case, run_case_state
+
+    kw = dict(geometry="wankel", inlet="port", fluid="nitrogen", p_supply=10e5, rpm=500.0, T_wall=300.0)
+    base, state = run_case_state(**kw)
+    same = run_case(params={"h_cond": 1.2 * base_value("wankel", "port", "h_cond")}, start=state, **kw)
+    assert same.to_dict() == base.to_dict()
+    other = run_case(params={"apex_gap_m": 1.2 * base_value("wankel", "port", "apex_gap_m")}, start=state, **kw)
+    assert other.torque_indicated_Nm != base.torque_indicated_Nm
+    assert other.cycles < base.cycles + 2  # warm-started, not the cold solve again
+
+
+def base_value(machine: str, inlet: str, name: str) -> float:
+    spec = compare.load_spec_cache()(machine)
+    return spec.calibrated_values(inlet).get(name, spec.calibration_parameters()[name].value)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Iterable
 
-from ..api import Result, WarmStart, run_case_state
+from ..api import Result, RunState, run_case_state
 from ..machine import load_machine
 from ..solver.driver import SolverSettings
 from . import data
@@ -38,7 +38,7 @@ def simulate(row: dict, spec=None, params: dict | None = None, settings: SolverS
 
 def simulate_state(row: dict, spec=None, params: dict | None = None, settings: SolverSettings | None = None,
                    traces: bool = False, calibrated: bool = True, p_supply_bar: float | None = None,
-                   start: WarmStart | None = None) -> tuple[Result, WarmStart]:
+                   start: RunState | None = None) -> tuple[Result, RunState]:
     """:func:`simulate` from ``start`` (a nearby run's end state, or the cold start), with its end state."""
     kw = series_conditions(row["machine"], row["inlet"], row["fluid"], row["p_supply_bar"])
     if p_supply_bar is not None:
@@ -54,7 +54,7 @@ FIGURES = ("torque_indicated_Nm", "torque_brake_Nm", "converged", "mass_flow_kg_
 
 
 def _figures(row: dict, spec, catch: bool, params: dict | None = None, p_supply_bar: float | None = None,
-             start: WarmStart | None = None, keep_state: bool = False) -> dict:
+             start: RunState | None = None, keep_state: bool = False) -> dict:
     """Simulate one point (``params`` overriding calibrated values, ``p_supply_bar`` the supply pressure,
     from ``start``); a failure (``catch``) becomes ``{"error_message": ...}``, reported, never hidden.
     ``keep_state``: the end state (``"state"``) and the run's wall time (``"wall_time_s"``) as well."""
