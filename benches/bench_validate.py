@@ -70,8 +70,8 @@ def main() -> None:
     if a.json:
         print(json.dumps(out))
         return
-    print(f"{n_runs} runs; warm-started steps: {w_wall:.1f} s wall, {w_cpu:.1f} s CPU; all cold: {c_wall:.1f} s wall, "
-          f"{c_cpu:.1f} s CPU; predictions differ by <= {d_y:.2g} (relative), interval bounds by <= "
+    print(f"{n_runs} runs; warm-started steps: {w_wall:.1f} s wall, {w_cpu:.1f} s CPU; all cold: "
+          f"{c_wall:.1f} s wall, {c_cpu:.1f} s CPU; predictions differ by <= {d_y:.2g} (relative), interval bounds by <= "
           f"{100 * d_b:.2f} % of the half-width")
 
 

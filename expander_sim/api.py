@@ -20,7 +20,8 @@ from .losses.wall_balance import balance_wall
 from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
 
-__all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_state", "sweep"]
+__all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_state",
+           "sweep"]
 
 
 def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 10e5, rpm: float = 600.0,
@@ -79,10 +80,10 @@ def case_digest(case: Case, options: tuple = ()) -> str:
         h.update(f"{a.dtype}{a.shape}".encode())
         h.update(a.tobytes())
     sm = case.sm
-    scalars = (case.spec.name, case.fluid.name, case.op, case.supply, case.h_s_out, case.dh_s, case.supply_paths,
-               case.exhaust_paths, case.labels, sorted(case.enabled), case.leak_names, case.T_wall, case.heat_model,
-               sorted(case.friction_params.items()), case.wall_solved, sm.info, sm.timing, sm.inlet,
-               sm.displacement_m3, sm.n_ch, options)
+    scalars = (case.spec.name, case.fluid.name, case.op, case.supply, case.h_s_out, case.dh_s,
+               case.supply_paths, case.exhaust_paths, case.labels, sorted(case.enabled), case.leak_names,
+               case.T_wall, case.heat_model, sorted(case.friction_params.items()), case.wall_solved, sm.info,
+               sm.timing, sm.inlet, sm.displacement_m3, sm.n_ch, options)
     if case.wall_solved:  # the wall rows are packed again at each wall temperature tried
         scalars += (sorted(case.heat_values.items()), case.spec.data.get("wall_balance"))
     h.update(repr(scalars).encode())
@@ -103,8 +104,8 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
 
     def solve_at(T_w: float | None, warm: CycleResult | None = None,
                  wall_step: Callable | None = None) -> CycleResult:
-        """Cyclic steady state at wall temperature T_w [K], started from ``warm``'s end state (or ``start``); with
-        ``wall_step`` (losses.wall_balance.CycleWallBalance) the wall temperature it gives after a cycle
+        """Cyclic steady state at wall temperature T_w [K], started from ``warm``'s end state (or ``start``);
+        with ``wall_step`` (losses.wall_balance.CycleWallBalance) the wall temperature it gives after a cycle
         applies from the next cycle on."""
         mach = case.mach if T_w == case.T_wall else with_wall(case, T_w)
         on_cycle = None

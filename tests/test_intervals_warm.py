@@ -12,8 +12,9 @@ The intervals here need a few points only, not the 54 joint fit points behind th
 each pair's covariance is the shape of its prior (a uniform distribution over each fitted parameter's
 calibration range) scaled so that the parameters' half-width of the cold-started runs is PARAM_HALF_WIDTH
 = 5 % of the prediction, the size `expsim validate` reports (a wider interval would hide larger
-differences); the parameters' and the supply pressure's parts are checked each on its own. `expsim validate --json` on the whole set agreed with the cold-started main within 0.7 % of
-the half-width (the branch's report).
+differences); the parameters' and the supply pressure's parts are checked each on its own. `expsim validate
+--json` on the whole set agreed with the cold-started main within 0.7 % of the half-width (benches/
+bench_validate.py measures it).
 """
 from __future__ import annotations
 
