@@ -210,7 +210,8 @@ class Predictions:
 
 def with_joint_rows(rows: list[dict]) -> list[dict]:
     """``rows`` plus every fit point row of the joint fit when one of ``rows`` is a joint member: the joint
-    covariance (hence any member's interval) needs the sensitivities of all of them."""
+    covariance (hence any member's interval) needs the sensitivities of all of them. The rows added are
+    marked ``covariance_only``: their parameter steps are run, not their own interval's pressure ends."""
     plan = joint.load_plan()
     if plan is None or not any(plan.member(r["machine"], r["inlet"]) for r in rows):
         return rows
@@ -219,13 +220,14 @@ def with_joint_rows(rows: list[dict]) -> list[dict]:
     for p in joint.fit_points(plan):
         k = condition_key(p["row"])
         if k not in have:
-            extra.setdefault(k, p["row"])
+            extra.setdefault(k, {**p["row"], "covariance_only": True})
     return rows + list(extra.values())
 
 
 def plan_tasks(rows: list[dict], specs: Callable, settings: dict | None = None) -> tuple[list, list, dict]:
     """The runs of every distinct operating point of ``rows``: ``(row, params, p_supply_bar)`` tasks, the
-    slot each result fills, and the :class:`PointRuns` (results still empty)."""
+    slot each result fills, and the :class:`PointRuns` (results still empty). A ``covariance_only`` row
+    (:func:`with_joint_rows`) gets its base and parameter-step runs only."""
     settings = settings or uncertainty.load_settings()
     frac = settings["parameters"]["fd_step_fraction_of_range"]["value"]
     p_atm = settings["gauge_reading"]["p_atm_bar"]["value"]
@@ -244,6 +246,8 @@ def plan_tasks(rows: list[dict], specs: Callable, settings: dict | None = None) 
             pr.params.append({**q, "h": h, "fig": {}})
             tasks.append((r, {q["name"]: q["x"] + h}, None))
             slots.append((k, "param", i))
+        if r.get("covariance_only"):
+            continue
         for which, p in (("p_lo", pr.p_range[0]), ("p_hi", pr.p_range[1]), ("gauge", r["p_supply_bar"] + p_atm)):
             tasks.append((r, None, p))
             slots.append((k, which, None))
@@ -251,11 +255,32 @@ def plan_tasks(rows: list[dict], specs: Callable, settings: dict | None = None) 
 
 
 def run_predictions(rows: list[dict], specs: Callable, executor=None, progress: Callable | None = None,
-                    settings: dict | None = None) -> Predictions:
-    """Run every distinct operating point of ``rows`` with its perturbations (module docstring)."""
+                    settings: dict | None = None, warm: bool = True) -> Predictions:
+    """Run every distinct operating point of ``rows`` with its perturbations (module docstring).
+
+    Two flat task lists on ``executor``: the base runs (cold-started, as ``expsim run`` would), then every
+    step and pressure-end run, each started from its point's converged base state (``warm``; a few cycles
+    instead of a cold solve, the same cyclic steady state within the convergence tolerances, so the
+    sensitivities within the finite-difference noise: tests/test_intervals_warm.py), the longest points'
+    runs first so that no worker idles at the end. ``warm=False``: every run cold-started."""
     settings = settings or uncertainty.load_settings()
     tasks, slots, points = plan_tasks(rows, specs, settings)
-    figs = simulate_tasks(tasks, specs, executor, progress, catch=True)
+    if not warm:
+        figs = simulate_tasks(tasks, specs, executor, progress, catch=True)
+    else:
+        n = len(tasks)
+        base = [j for j, s in enumerate(slots) if s[1] == "base"]
+        figs = [None] * n
+        for j, fig in zip(base, simulate_tasks([tasks[j] for j in base], specs, executor,
+                                               progress and (lambda i, _n, r: progress(i, n, r)), catch=True,
+                                               keep_state=True)):
+            figs[j] = fig
+        start = {slots[j][0]: (figs[j].pop("state", None), figs[j].pop("wall_time_s", 0.0)) for j in base}
+        rest = sorted((j for j, s in enumerate(slots) if s[1] != "base"), key=lambda j: -start[slots[j][0]][1])
+        for j, fig in zip(rest, simulate_tasks([(*tasks[j], start[slots[j][0]][0]) for j in rest], specs, executor,
+                                               progress and (lambda i, _n, r: progress(len(base) + i, n, r)),
+                                               catch=True)):
+            figs[j] = fig
     for (k, which, i), fig in zip(slots, figs):
         pr = points[k]
         if which == "param":
