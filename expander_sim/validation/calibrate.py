@@ -26,7 +26,7 @@ from ..errors import InputError
 from ..executor import Executor
 from ..machine import load_machine
 from . import data
-from .compare import simulate, worker_spec
+from .compare import simulate, sqa_quality, worker_spec
 
 TORQUE_FLOOR_NM = 0.1  # transducer lower limit (thesis Table 3-1: 0.1 N m to 20 N m)
 ROBUST_SCALE = 0.05    # soft-L1 loss scale: the +-5 % gate
@@ -145,7 +145,7 @@ def _evaluate(args) -> dict | None:
     except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
         return None
     return {"torque": res.torque_indicated_Nm, "torque_brake": res.torque_brake_Nm,
-            "mass_flow": res.mass_flow_kg_s, "exhaust_quality": res.exhaust_quality}
+            "mass_flow": res.mass_flow_kg_s, "exhaust_quality": sqa_quality(res)}
 
 
 def condition_key(r: dict) -> tuple:

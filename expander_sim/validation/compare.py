@@ -12,6 +12,8 @@ import math
 from typing import Callable, Iterable
 
 from ..api import Result, RunState, run_case_state
+from ..errors import InputError
+from ..fluids import get_fluid
 from ..machine import load_machine
 from ..solver.driver import SolverSettings
 from . import data
@@ -49,8 +51,33 @@ def simulate_state(row: dict, spec=None, params: dict | None = None, settings: S
                           calibrated=calibrated, start=start, **kw)
 
 
-# the figures of a run that the validation tables use (all a worker sends back)
-FIGURES = ("torque_indicated_Nm", "torque_brake_Nm", "converged", "mass_flow_kg_s", "exhaust_quality", "T_wall_K")
+# the figures of a run that the validation tables use (all a worker sends back); the exhaust quality is the
+# SQA's (sqa_quality), not the Result's equilibrium one
+FIGURES = ("torque_indicated_Nm", "torque_brake_Nm", "converged", "mass_flow_kg_s", "T_wall_K")
+
+
+def sqa_quality(res: Result) -> float | None:
+    """The exhaust dryness as the thesis's separating-and-throttling calorimeter (SQA) defines it,
+    x = (h - h_f) / (h_g - h_f) of the mixed exhaust enthalpy h at the exhaust pressure (App. Tables 2-5
+    compute it from h1, hf and hg; dryness.csv). In the wet region this is the model's equilibrium
+    quality; a superheated exhaust gives x > 1 instead of no value, so a prediction that is too dry is
+    compared (and fitted) by how far it is too dry rather than dropped. None: no exhaust enthalpy (flow
+    reversed) or a fluid with no saturation at that pressure."""
+    h = res.h_exhaust_J_kg
+    if h is None:
+        return None
+    fl = get_fluid(res.fluid)
+    try:
+        liq, vap = fl.state_px(res.p_exhaust_Pa, 0.0), fl.state_px(res.p_exhaust_Pa, 1.0)
+    except InputError:  # above the critical pressure or below the table: no dryness
+        return None
+    h_f, h_g = float(liq["h"]), float(vap["h"])
+    return (h - h_f) / (h_g - h_f)
+
+
+def run_figures(res: Result) -> dict:
+    """The figures of :data:`FIGURES` and the SQA exhaust quality of one run (``exhaust_quality``)."""
+    return {**{k: getattr(res, k) for k in FIGURES}, "exhaust_quality": sqa_quality(res)}
 
 
 def _figures(row: dict, spec, catch: bool, params: dict | None = None, p_supply_bar: float | None = None,
@@ -64,7 +91,7 @@ def _figures(row: dict, spec, catch: bool, params: dict | None = None, p_supply_
         if not catch:
             raise
         return {"error_message": str(e)}
-    figs = {**{k: getattr(res, k) for k in FIGURES}, "error_message": None}
+    figs = {**run_figures(res), "error_message": None}
     if keep_state:
         figs.update(state=state, wall_time_s=res.wall_time_s)
     return figs
@@ -207,7 +234,7 @@ def mass_flow_records(spec_for: Callable | None = None, executor=None, pred=None
 
 def dryness_records(spec_for: Callable | None = None, executor=None, pred=None,
                     machines: Iterable[str] | None = None) -> list[dict]:
-    """Measured exhaust dryness (SQA) against expsim's mass-averaged exhaust quality."""
+    """Measured exhaust dryness (SQA) against expsim's, defined as the SQA defines it (:func:`sqa_quality`)."""
     rows = dryness_rows(machines)
     figs = [pred.figures(r) for r in rows] if pred is not None else simulate_rows(rows, spec_for, executor)
     out = []
