@@ -116,7 +116,7 @@ def cmd_validate(a: argparse.Namespace) -> int:
     dry = compare.dryness_records(pred=pred, machines=a.machine)
     if a.write_known_misses:
         from .validation.known_misses import write_known_misses
-        n = write_known_misses(recs, mass)
+        n = write_known_misses(recs, mass, dry)
         sys.stderr.write(f"{n} known misses written\n")
     if a.plots:
         from .validation.plots import write_plots  # matplotlib only when asked for

@@ -2,7 +2,8 @@
 
 Tolerances (the issue's, not widened), one test per measured point:
 - torque within +-5 % of the measurement, (sim - measured)/|measured|;
-- steam mass flow within +-15 %.
+- steam mass flow within +-15 %;
+- SQA exhaust dryness within +-0.02 (absolute, sim - measured; issue 10).
 A point the calibrated model misses is listed in validation_data/known_misses.csv with its cause
 (expander_sim/validation/known_misses.py reads it) and runs as a strict xfail: it must still miss its gate
 (an ``OutsideGate``), and it turns the suite red the day it passes, until the list is updated
@@ -17,13 +18,14 @@ from __future__ import annotations
 import pytest
 
 from expander_sim.validation import data
-from expander_sim.validation.compare import load_spec_cache, simulate
-from expander_sim.validation.known_misses import GATE, key, load_known_misses
+from expander_sim.validation.compare import load_spec_cache, simulate, sqa_quality
+from expander_sim.validation.known_misses import ABSOLUTE, GATE, key, load_known_misses
 
 SPECS = load_spec_cache()
 KNOWN = load_known_misses()
 TORQUE = [r for r in data.load_torque(status="measured") if r["fluid"] in ("steam", "nitrogen")]
 MASS = data.load_mass_flow(flag="m")
+DRY = data.load_dryness()
 
 
 class OutsideGate(AssertionError):
@@ -48,6 +50,10 @@ def _params(quantity: str, rows: list[dict]) -> list:
 
 
 def _gate(quantity: str, sim: float, meas: float) -> None:
+    if quantity in ABSOLUTE:
+        if abs(sim - meas) > GATE[quantity]:
+            raise OutsideGate(f"{quantity} {sim - meas:+.3f} outside +-{GATE[quantity]:g}")
+        return
     err = data.relative_error(sim, meas)
     if abs(err) > GATE[quantity]:
         raise OutsideGate(f"{quantity} {100 * err:+.1f} % outside +-{100 * GATE[quantity]:g} %")
@@ -67,8 +73,19 @@ def test_steam_mass_flow(row):
     _gate("mass_flow", res.mass_flow_kg_s, row["mass_flow_kg_s"])
 
 
+@pytest.mark.parametrize("row", _params("exhaust_quality", DRY))
+def test_exhaust_dryness(row):
+    # the SQA's dryness, (h - h_f)/(h_g - h_f) at the exhaust pressure, against the model's (compare.sqa_quality)
+    res = simulate(row, spec=SPECS(row["machine"]))
+    assert res.converged
+    x = sqa_quality(res)
+    assert x is not None
+    _gate("exhaust_quality", x, row["x_exhaust"])
+
+
 def test_known_misses_are_real_points_with_causes():
-    measured = {key("torque", r) for r in TORQUE} | {key("mass_flow", r) for r in MASS}
+    measured = ({key("torque", r) for r in TORQUE} | {key("mass_flow", r) for r in MASS}
+                | {key("exhaust_quality", r) for r in DRY})
     for k, m in KNOWN.items():
         assert k in measured, f"known miss {k} is not a measured point"
         assert m["likely_cause"] and m["likely_cause"] != "to be analysed", f"{k} has no cause"

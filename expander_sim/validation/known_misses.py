@@ -9,7 +9,15 @@ import csv
 
 from . import data
 
-GATE = {"torque": 0.05, "mass_flow": 0.15}   # issue 5: torque +-5 %, steam mass flow +-15 %
+# issue 5: torque +-5 %, steam mass flow +-15 % (relative); issue 10: exhaust dryness +-0.02 (absolute)
+GATE = {"torque": 0.05, "mass_flow": 0.15, "exhaust_quality": 0.02}
+ABSOLUTE = ("exhaust_quality",)
+
+
+def gate_error(quantity: str, r: dict) -> float | None:
+    """The error a point's gate judges: relative for torque and mass flow (``error_sim``), absolute for the
+    dryness (``error_abs``, sim - measured)."""
+    return r.get("error_abs") if quantity in ABSOLUTE else r.get("error_sim")
 COLUMNS = ["quantity", "machine", "inlet", "fluid", "p_supply_bar", "rpm", "error_pct", "likely_cause"]
 
 
@@ -26,13 +34,15 @@ def load_known_misses() -> dict[tuple, dict]:
     return {key(r["quantity"], r): r for r in data.read_csv("known_misses")}
 
 
-def write_known_misses(torque_records: list[dict], mass_records: list[dict]) -> int:
+def write_known_misses(torque_records: list[dict], mass_records: list[dict],
+                       dryness_records: list[dict] | None = None) -> int:
     """Write today's misses (``compare`` records) with the causes already listed; return how many."""
     old = load_known_misses()
     rows = []
-    for quantity, recs in (("torque", torque_records), ("mass_flow", mass_records)):
+    for quantity, recs in (("torque", torque_records), ("mass_flow", mass_records),
+                           ("exhaust_quality", dryness_records or [])):
         for r in recs:
-            e = r.get("error_sim")
+            e = gate_error(quantity, r)
             if r.get("status", "measured") == "withheld":
                 continue
             if e is not None and abs(e) <= GATE[quantity]:
@@ -44,8 +54,9 @@ def write_known_misses(torque_records: list[dict], mass_records: list[dict]) -> 
                          "error_pct": "failed" if e is None else f"{100 * e:.2f}", "likely_cause": cause})
     path = data.data_dir() / "known_misses.csv"
     with open(path, "w", newline="") as f:
-        f.write("# Measured points outside their gate (torque +-5 %, steam mass flow +-15 %) with the calibrated\n"
-                "# model: error (sim - measured)/|measured| in percent and the likely cause. Written by\n"
+        f.write("# Measured points outside their gate (torque +-5 %, steam mass flow +-15 %, exhaust dryness +-0.02) with\n"
+                "# the calibrated model: error (sim - measured)/|measured| in percent (dryness: sim - measured in\n"
+                "# percentage points of x) and the likely cause. Written by\n"
                 "# `expsim validate --write-known-misses`; the causes are kept when it is rerun.\n")
         w = csv.DictWriter(f, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
