@@ -85,15 +85,17 @@ def model_form_warnings(machines) -> list[str]:
 
 
 def gate_counts() -> dict:
-    """Points gated by tests/test_validation.py (measured torque, steam mass flow) and the known misses."""
+    """Points gated by tests/test_validation.py (measured torque, steam mass flow, exhaust dryness) and the
+    known misses."""
     from .validation import compare
     from .validation.known_misses import load_known_misses
 
     known = load_known_misses()
     n_t = sum(r["status"] == "measured" for r in compare.torque_rows())
-    return {"torque": n_t, "mass_flow": len(compare.mass_flow_rows()),
+    return {"torque": n_t, "mass_flow": len(compare.mass_flow_rows()), "exhaust_quality": len(compare.dryness_rows()),
             "known_torque": sum(k[0] == "torque" for k in known),
-            "known_mass_flow": sum(k[0] == "mass_flow" for k in known)}
+            "known_mass_flow": sum(k[0] == "mass_flow" for k in known),
+            "known_exhaust_quality": sum(k[0] == "exhaust_quality" for k in known)}
 
 
 def cmd_validate(a: argparse.Namespace) -> int:
@@ -243,8 +245,9 @@ def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, 
               f"expsim {xs}{ci}{es}")
     g = gate_counts()
     print(f"\ngated (tests/test_validation.py): {g['torque']} torque points (+-5 %), {g['mass_flow']} steam mass "
-          f"flows (+-15 %); known misses (strict xfail, validation_data/known_misses.csv): {g['known_torque']} "
-          f"torque, {g['known_mass_flow']} mass flow")
+          f"flows (+-15 %), {g['exhaust_quality']} exhaust dryness (+-0.02); known misses (strict xfail, "
+          f"validation_data/known_misses.csv): {g['known_torque']} torque, {g['known_mass_flow']} mass flow, "
+          f"{g['known_exhaust_quality']} dryness")
     for w in warnings:
         print(w)
 
