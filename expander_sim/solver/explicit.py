@@ -21,6 +21,7 @@ _B1, _B3, _B4, _B5, _B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 /
 _E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0,
                                 22.0 / 525.0, -1.0 / 40.0)
 
+_BUDGET_SLACK = 0.03  # fraction of the cycle's right-hand-side budget allowed ahead of its running share
 
 
 @njit(cache=True)
@@ -37,7 +38,8 @@ def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out,
 
     Returns ``(y_end, h_last, n_steps, n_rejected, n_rhs, status)``; ``status`` is 0 when every state
     stayed inside the property table, 1 when a state left it, 2 when the step size collapsed, 3 when
-    more than ``max_rhs`` right-hand sides were needed (the driver then switches to the stiff method).
+    more than ``max_rhs`` right-hand sides were needed, or more than its running share of them
+    (``max_rhs`` x (the fraction of the cycle done + 0.1)) part-way (the driver then switches to the stiff method).
     """
     n = mach.V.shape[0]
     k = mach.CA.shape[0]
@@ -65,7 +67,11 @@ def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out,
     h_prop = h0
     oob = False
     while theta < theta_end - 1e-12 * mach.cycle:
-        if n_rhs > max_rhs:
+        # the budget is judged as it is spent, not only at the cycle's end: a cycle that has used more than
+        # its share up to here plus a tenth of the cycle in hand will not come in under it, and the driver's
+        # stiff redo of the cycle starts from the same state whenever the switch is made (the explicit
+        # attempt is discarded), so switching early only saves the rest of the doomed attempt
+        if n_rhs > max_rhs * min(1.0, (theta - theta0) / mach.cycle + _BUDGET_SLACK):
             status = 3
             break
         h, landed = _next_h(h_prop, max_step, theta, theta_end, mach.cycle)
