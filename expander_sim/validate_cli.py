@@ -10,6 +10,14 @@ from .executor import add_executor_args
 from .progress import add_quiet_arg
 
 
+def _add_targets(p, what: str) -> None:
+    """``--targets`` of validate and calibrate (validation/calibrate.py TARGETS, fit_points)."""
+    p.add_argument("--targets", choices=["table", "measured", "combined"], default="table",
+                   help=f"{what}: the table's torque (default), the p-V torque (indicated) and the transducer "
+                        "reading (brake, where the motored friction is known), or both readings of the indicated "
+                        "work weighted by their agreement (combined)")
+
+
 def add_commands(sub) -> None:
     v = sub.add_parser("validate", help="every measured point of the thesis against expsim and GT-POWER")
     v.add_argument("--json", action="store_true", help="one JSON list, a record per torque point")
@@ -22,10 +30,7 @@ def add_commands(sub) -> None:
     v.add_argument("--max-evals", type=int, default=20,
                    help="objective evaluations of each --cross refit (default 20, a quick look; the joint refits "
                         "of validation_data/joint_fit.toml need about 100 to settle, ~6 min each on 2 cores)")
-    v.add_argument("--targets", choices=["table", "measured", "combined"], default="table",
-                   help="torque targets of the --cross refits: the table's torque (default), the p-V torque "
-                        "(indicated) and the transducer reading (brake), or both readings of the indicated work "
-                        "weighted by their agreement (combined)")
+    _add_targets(v, "torque targets of the --cross refits")
     v.add_argument("--in-sample", action="store_true",
                    help="with --cross: one refit per pair on all its series predicts them all (the reference)")
     add_executor_args(v)
@@ -42,10 +47,7 @@ def add_commands(sub) -> None:
     c.add_argument("--max-evals", type=int, default=None,
                    help="objective evaluations (default 60; with --joint 120)")
     c.add_argument("--dry-run", action="store_true", help="do not write the machine file")
-    c.add_argument("--targets", choices=["table", "measured", "combined"], default="table",
-                   help="torque targets: the table's torque (default), the p-V torque (indicated) and the "
-                        "transducer reading (brake, where the motored friction is known), or both readings of "
-                        "the indicated work weighted by their agreement (combined)")
+    _add_targets(c, "torque targets")
     c.set_defaults(func=cmd_calibrate)
 
 

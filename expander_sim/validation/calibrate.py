@@ -78,8 +78,14 @@ def motored_friction_Nm(machine: str) -> float | None:
     return None
 
 
+def residual_scale(kind: str, value: float) -> float:
+    """What a fit point's error is relative to: |value|, for a torque at least the transducer's lower limit
+    (``TORQUE_FLOOR_NM``: smaller readings count as absolute errors)."""
+    return max(abs(value), TORQUE_FLOOR_NM) if kind.startswith("torque") else abs(value)
+
+
 def _torque_point(kind: str, r: dict, meas: float) -> dict:
-    return {"kind": kind, "row": r, "meas": meas, "scale": max(abs(meas), TORQUE_FLOOR_NM), "weight": 1.0}
+    return {"kind": kind, "row": r, "meas": meas, "scale": residual_scale(kind, meas), "weight": 1.0}
 
 
 def combined_torque_point(r: dict) -> dict:
@@ -95,7 +101,7 @@ def combined_torque_point(r: dict) -> dict:
     if pv is None:
         return _torque_point("torque", r, table)
     mean = 0.5 * (table + pv)
-    base = max(abs(mean), TORQUE_FLOOR_NM)
+    base = residual_scale("torque", mean)
     half = 0.5 * abs(pv - table)
     return {"kind": "torque", "row": r, "meas": mean, "weight": 1.0,
             "scale": base * math.sqrt(1.0 + (half / (ROBUST_SCALE * base)) ** 2)}
@@ -133,7 +139,7 @@ def fit_points(machine: str, inlet: str, series: list[tuple[str, float]], mass_f
         if mass_flow_weight > 0:
             for r in data.load_mass_flow(machine=machine, inlet=inlet, fluid=fluid, p_supply_bar=p, flag="m"):
                 pts.append({"kind": "mass_flow", "row": r, "meas": r["mass_flow_kg_s"],
-                            "scale": abs(r["mass_flow_kg_s"]), "weight": mass_flow_weight})
+                            "scale": residual_scale("mass_flow", r["mass_flow_kg_s"]), "weight": mass_flow_weight})
     return pts
 
 

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from . import data, joint, uncertainty
-from .calibrate import TORQUE_FLOOR_NM, calibrated_targets, condition_key, fit_plan, fit_points
+from .calibrate import calibrated_targets, condition_key, fit_plan, fit_points, residual_scale
 from .compare import simulate_tasks
 
 QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brake_Nm",
@@ -112,9 +112,10 @@ class Predictions:
             y, g = pr.value(p["kind"]), pr.gradient(p["kind"])
             if y is None or g is None:
                 return None
+            e = (y - p["meas"]) / p["scale"]
             J.append(p["weight"] * g / p["scale"])
             r.append(p["weight"] * (y - p["meas"]) / p["scale"])
-            errors.append((p, (y - p["meas"]) / p["scale"]))
+            errors.append((p, e))
         pars = fitted_parameters(spec, inlet)
         self._store_discrepancy(errors, len(r), len(pars))
         lo = np.array([q["lo"] for q in pars])
@@ -158,9 +159,10 @@ class Predictions:
             row = np.zeros(len(names))
             for q, gj in zip(pr.params, g):
                 row[names.index(q["joint"])] = gj
+            e = (y - p["meas"]) / p["scale"]
             J.append(p["weight"] * row / p["scale"])
             r.append(p["weight"] * (y - p["meas"]) / p["scale"])
-            errors.append((p, (y - p["meas"]) / p["scale"]))
+            errors.append((p, e))
         self._joint_m = len(r)
         self._store_discrepancy(errors, len(r), len(names))
         lo = np.array([pars[n].min for n in names])
@@ -182,8 +184,8 @@ class Predictions:
     def interval(self, quantity: str, row: dict) -> tuple[float | None, float | None]:
         """The 95 % prediction interval (None, None where a run it needs failed): the supply pressure's
         range, the parameters' covariance and the model's own misfit on the fit points of this quantity in
-        the same pair and fluid (uncertainty.discrepancy_variance, relative to the scale the fit used: |y|, for the torque
-        at least the transducer's 0.1 N m)."""
+        the same pair and fluid (uncertainty.discrepancy_variance, relative to the scale the fit used,
+        calibrate.residual_scale of the prediction)."""
         pr = self.points[condition_key(row)]
         y = pr.value(quantity)
         ya, yb = pr.value(quantity, pr.p_lo), pr.value(quantity, pr.p_hi)
@@ -192,7 +194,7 @@ class Predictions:
         variances = [uncertainty.uniform_input_variance(ya, yb)]
         s2 = self.discrepancy.get((row["machine"], row["inlet"], row["fluid"], quantity))
         if s2:
-            scale = max(abs(y), TORQUE_FLOOR_NM) if quantity.startswith("torque") else abs(y)
+            scale = residual_scale(quantity, y)
             variances.append(s2 * scale * scale)
         C = self.cov.get((row["machine"], row["inlet"]))
         if pr.params:

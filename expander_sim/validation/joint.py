@@ -31,7 +31,7 @@ from ..machine import load_machine
 from ..machine.locations import valves_dir
 from ..parameter import Parameter
 from . import data
-from .calibrate import TARGETS, bound_warning, replace_block, report_points, solve, write_calibrated
+from .calibrate import TARGETS, bound_warning, replace_block, report_points, residual_scale, solve, write_calibrated
 from .calibrate import fit_points as pair_fit_points
 
 PLAN_FILE = "joint_fit.toml"
@@ -176,7 +176,7 @@ def fit_points(plan: JointPlan) -> list[dict]:
             for r in data.load_dryness(machine=m.machine, inlet=m.inlet):
                 if (r["fluid"], float(r["p_supply_bar"])) in m.series:
                     pts.append({"kind": "exhaust_quality", "row": r, "meas": r["x_exhaust"],
-                                "scale": abs(r["x_exhaust"]), "weight": plan.dryness_weight})
+                                "scale": residual_scale("exhaust_quality", r["x_exhaust"]), "weight": plan.dryness_weight})
     return pts
 
 
