@@ -26,7 +26,8 @@ from ..errors import InputError
 from ..executor import Executor
 from ..machine import load_machine
 from . import data
-from .compare import simulate, sqa_quality, worker_spec
+from . import sqa_line
+from .compare import simulate, sqa_line_figures, with_line, worker_spec
 
 TORQUE_FLOOR_NM = 0.1  # transducer lower limit (thesis Table 3-1: 0.1 N m to 20 N m)
 ROBUST_SCALE = 0.05    # soft-L1 loss scale: the +-5 % gate
@@ -150,8 +151,10 @@ def _evaluate(args) -> dict | None:
         res = simulate(row, spec=worker_spec(machine), params=params, calibrated=False)
     except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
         return None
+    x, k = sqa_line_figures(res)
     return {"torque": res.torque_indicated_Nm, "torque_brake": res.torque_brake_Nm,
-            "mass_flow": res.mass_flow_kg_s, "exhaust_quality": sqa_quality(res)}
+            "mass_flow": res.mass_flow_kg_s, "exhaust_quality": with_line(x, k, sqa_line.calibrated_ua()),
+            "exhaust_quality_machine": x, "sqa_dx_per_ua": k}
 
 
 def condition_key(r: dict) -> tuple:
@@ -205,18 +208,20 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
 
 def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts: list[dict],
           run_params: Callable[[dict, dict], dict], jobs: int | None = None, scheduler: str | None = None,
-          max_evals: int = 60, progress: Callable | None = None) -> dict:
+          max_evals: int = 60, progress: Callable | None = None, fit_line: bool = False) -> dict:
     """Bounded soft-L1 least squares of the points ``pts`` over the parameters ``names`` (module docstring).
 
     ``run_params(row, values)`` gives the calibration overrides a point's run takes from the parameter
     values ``{name: value}`` (the joint fit maps its shared names onto each machine's). Each objective
     evaluation runs every distinct operating point once, on ``jobs`` workers or a dask ``scheduler``.
+    ``fit_line``: the exhaust line's UA (:mod:`.sqa_line`) is fitted too, profiled out of the dryness points
+    in closed form at each evaluation (it enters nothing else), and returned as ``line_ua``.
     Returns the best values seen (``x``), their cost, simulated figures (``sims``) and the evaluations."""
     from scipy.optimize import least_squares  # noqa: PLC0415 - only the calibration needs it
 
     ex = Executor(jobs=jobs, scheduler=scheduler)
     n_eval = [0]
-    best = {"cost": math.inf, "x": x0, "sims": None}
+    best = {"cost": math.inf, "x": x0, "sims": None, "line_ua": None}
 
     def to_values(z):
         x = lo + np.clip(z, 0.0, 1.0) * (hi - lo)
@@ -229,22 +234,39 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
     def residuals(z):
         values, x = to_values(z)
         runs = ex.map(_evaluate, [(r["machine"], r, run_params(r, values)) for _k, r in uniq])
+        ua = line_ua(runs) if fit_line else None
         sims = []
         for p in pts:
             run = runs[slot[condition_key(p["row"])]]
-            sims.append(None if run is None else run[p["kind"]])
+            if run is not None and ua is not None and p["kind"] == "exhaust_quality":
+                sims.append(with_line(run["exhaust_quality_machine"], run["sqa_dx_per_ua"], ua))
+            else:
+                sims.append(None if run is None else run[p["kind"]])
         r = np.array([p["weight"] * ((s - p["meas"]) / p["scale"] if s is not None else 10.0)
                       for p, s in zip(pts, sims)])
         n_eval[0] += 1
         f2 = ROBUST_SCALE ** 2  # the soft-L1 cost least_squares minimises (reported and kept as "best")
         cost = float(np.sum(2.0 * f2 * (np.sqrt(1.0 + r ** 2 / f2) - 1.0)))
         if cost < best["cost"]:
-            best.update(cost=cost, x=x, sims=sims)
+            best.update(cost=cost, x=x, sims=sims, line_ua=ua)
         if progress:
             progress(n_eval[0], cost, values)
         if n_eval[0] >= max_evals:
             raise _Budget()
         return r
+
+    dry = [p for p in pts if p["kind"] == "exhaust_quality"]
+    ua_lo, ua_hi = sqa_line.bounds()
+
+    def line_ua(runs) -> float | None:
+        got = [(runs[slot[condition_key(p["row"])]], p) for p in dry]
+        got = [(r, p) for r, p in got if r is not None and r["exhaust_quality_machine"] is not None
+               and r["sqa_dx_per_ua"] is not None]
+        if not got:
+            return None
+        return sqa_line.profile_ua([r["exhaust_quality_machine"] for r, _p in got], [r["sqa_dx_per_ua"] for r, _p in got],
+                                   [p["meas"] for _r, p in got], [p["weight"] / p["scale"] for _r, p in got],
+                                   ua_lo, ua_hi)
 
     z0 = (x0 - lo) / (hi - lo)
     try:

@@ -14,9 +14,10 @@ from typing import Callable, Iterable
 from ..api import Result, RunState, run_case_state
 from ..errors import InputError
 from ..fluids import get_fluid
+from ..losses.wall_balance import T_AMBIENT_DEFAULT_K
 from ..machine import load_machine
 from ..solver.driver import SolverSettings
-from . import data
+from . import data, sqa_line
 
 TOL = 0.05  # the +-5 % gate of the issue and of the thesis
 
@@ -26,6 +27,8 @@ def series_conditions(machine: str, inlet: str, fluid: str, p_supply_bar: float)
     oc = data.operating_conditions(machine, inlet, fluid, p_supply_bar)
     kw = {"geometry": machine, "inlet": inlet, "fluid": fluid, "p_supply": p_supply_bar * 1e5,
           "p_exhaust": oc["p_back_bar"] * 1e5, "T_wall": oc["T_wall_K"]}
+    if oc.get("wall") == "balance":  # the wall's own heat balance, T_wall_K its first guess (issue 10 item 1)
+        kw.update(wall="balance", T_ambient=oc["T_ambient_K"])
     if fluid != "steam":
         kw["T_supply"] = oc["T_supply_K"]  # steam: dry saturated vapour at the supply pressure (x_supply 1)
     return kw
@@ -56,28 +59,60 @@ def simulate_state(row: dict, spec=None, params: dict | None = None, settings: S
 FIGURES = ("torque_indicated_Nm", "torque_brake_Nm", "converged", "mass_flow_kg_s", "T_wall_K")
 
 
-def sqa_quality(res: Result) -> float | None:
-    """The exhaust dryness as the thesis's separating-and-throttling calorimeter (SQA) defines it,
-    x = (h - h_f) / (h_g - h_f) of the mixed exhaust enthalpy h at the exhaust pressure (App. Tables 2-5
+def exhaust_dryness(res: Result) -> float | None:
+    """The expander's exhaust dryness as the thesis's separating-and-throttling calorimeter (SQA) defines
+    it, x = (h - h_f) / (h_g - h_f) of the mixed exhaust enthalpy h at the exhaust pressure (App. Tables 2-5
     compute it from h1, hf and hg; dryness.csv). In the wet region this is the model's equilibrium
     quality; a superheated exhaust gives x > 1 instead of no value, so a prediction that is too dry is
     compared (and fitted) by how far it is too dry rather than dropped. None: no exhaust enthalpy (flow
     reversed) or a fluid with no saturation at that pressure."""
-    h = res.h_exhaust_J_kg
-    if h is None:
+    sat = _saturation(res)
+    if sat is None or res.h_exhaust_J_kg is None:
         return None
+    h_f, h_g, _T = sat
+    return (res.h_exhaust_J_kg - h_f) / (h_g - h_f)
+
+
+def _saturation(res: Result) -> tuple[float, float, float] | None:
+    """h_f, h_g [J/kg] and T_sat [K] at the run's exhaust pressure (None: no saturation there)."""
     fl = get_fluid(res.fluid)
     try:
         liq, vap = fl.state_px(res.p_exhaust_Pa, 0.0), fl.state_px(res.p_exhaust_Pa, 1.0)
     except InputError:  # above the critical pressure or below the table: no dryness
         return None
-    h_f, h_g = float(liq["h"]), float(vap["h"])
-    return (h - h_f) / (h_g - h_f)
+    return float(liq["h"]), float(vap["h"]), float(vap["T"])
+
+
+def sqa_line_figures(res: Result) -> tuple[float | None, float | None]:
+    """The machine's exhaust dryness (:func:`exhaust_dryness`) and k, the fall of the SQA's reading per W/K
+    of the exhaust line's UA (:mod:`.sqa_line`); either None where it has no value."""
+    x = exhaust_dryness(res)
+    sat = _saturation(res)
+    if x is None or sat is None:
+        return x, None
+    h_f, h_g, T_sat = sat
+    T_amb = res.T_ambient_K if getattr(res, "T_ambient_K", None) is not None else T_AMBIENT_DEFAULT_K
+    return x, sqa_line.dx_per_ua(res.mass_flow_kg_s, T_sat, h_g - h_f, T_amb)
+
+
+def sqa_quality(res: Result, ua: float | None = None) -> float | None:
+    """The dryness the SQA reads for this run: the exhaust's (:func:`exhaust_dryness`) after the exhaust
+    line to the SQA has lost its heat to the room (:mod:`.sqa_line`; ``ua`` [W/K], default the calibrated)."""
+    x, k = sqa_line_figures(res)
+    return with_line(x, k, sqa_line.calibrated_ua() if ua is None else ua)
+
+
+def with_line(x: float | None, k: float | None, ua: float) -> float | None:
+    """x_SQA = x_exhaust - UA k (None where either is None)."""
+    return None if x is None or k is None else x - ua * k
 
 
 def run_figures(res: Result) -> dict:
-    """The figures of :data:`FIGURES` and the SQA exhaust quality of one run (``exhaust_quality``)."""
-    return {**{k: getattr(res, k) for k in FIGURES}, "exhaust_quality": sqa_quality(res)}
+    """The figures of :data:`FIGURES` and the SQA exhaust quality of one run (``exhaust_quality``: as the SQA
+    reads it, after the calibrated exhaust line; the machine's own and the line's k beside it)."""
+    x, k = sqa_line_figures(res)
+    return {**{f: getattr(res, f) for f in FIGURES}, "exhaust_quality": with_line(x, k, sqa_line.calibrated_ua()),
+            "exhaust_quality_machine": x, "sqa_dx_per_ua": k}
 
 
 def _figures(row: dict, spec, catch: bool, params: dict | None = None, p_supply_bar: float | None = None,

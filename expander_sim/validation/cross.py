@@ -109,12 +109,16 @@ def series_records(series: tuple[str, str, str, float], run_params: Callable[[di
             + compare.dryness_rows([machine]) if in_series(r)]
     uniq = {condition_key(r): r for r in rows}
     figs = compare.simulate_tasks([(r, run_params(r), None) for r in uniq.values()], executor=executor, catch=True)
+    if fit.get("line_ua") is not None:  # the SQA reading through the exhaust line this fit found (sqa_line.py)
+        figs = [{**f, "exhaust_quality": compare.with_line(f.get("exhaust_quality_machine"), f.get("sqa_dx_per_ua"),
+                                                           fit["line_ua"])} for f in figs]
     pred = _Fixed(dict(zip(uniq, figs)))
     recs = (compare.torque_records([machine], pred=pred) + compare.mass_flow_records(pred=pred, machines=[machine])
             + compare.dryness_records(pred=pred, machines=[machine]))
     label = f"{machine}/{inlet}/{fluid}:{p:g}"
     return [{**r, "excluded_series": "none" if in_sample else label, "series": label,
-             "cross_fit": {"how": fit["how"], "evaluations": fit["evaluations"], "parameters": fit["values"]}}
+             "cross_fit": {"how": fit["how"], "evaluations": fit["evaluations"], "parameters": fit["values"],
+                           "sqa_line_UA_W_K": fit.get("line_ua")}}
             for r in recs if in_series(r)]
 
 
@@ -128,7 +132,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
         rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
                                     write=False)
         shared = {"values": rep["parameters"], "how": "joint refit on every series (in sample)",
-                  "evaluations": rep["evaluations"]}
+                  "evaluations": rep["evaluations"], "line_ua": rep["sqa_line_UA_W_K"]}
     out = []
     for m in plan.members:
         if machines and m.machine not in machines:
@@ -140,7 +144,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
                 rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals,
                                             progress=progress, exclude=series)
                 fit = {"values": rep["parameters"], "evaluations": rep["evaluations"],
-                       "how": f"joint refit without {m.label}/{fluid}:{p:g}"}
+                       "how": f"joint refit without {m.label}/{fluid}:{p:g}", "line_ua": rep["sqa_line_UA_W_K"]}
             out += series_records(series, lambda row, f=fit: run_params(row, f["values"]), fit, executor, in_sample)
     return out
 

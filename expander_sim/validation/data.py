@@ -45,7 +45,7 @@ _INT = {"rpm", "rpm_as_printed", "cycle_deg", "ref_tdc_deg"}
 _STR = {
     "machine", "inlet", "fluid", "valve", "status", "source", "note", "flag", "unit", "unit_orig",
     "value_orig", "quantity", "kind", "arg_name", "dt_unit_as_printed", "speed_steps_rpm",
-    "timing_file", "T_supply_basis", "p_back_basis", "T_wall_basis", "T_ambient_basis",
+    "timing_file", "T_supply_basis", "p_back_basis", "T_wall_basis", "wall", "T_ambient_basis",
 }
 
 

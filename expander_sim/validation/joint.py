@@ -30,7 +30,7 @@ from ..errors import InputError
 from ..machine import load_machine
 from ..machine.locations import valves_dir
 from ..parameter import Parameter
-from . import data
+from . import data, sqa_line
 from .calibrate import TARGETS, bound_warning, replace_block, report_points, residual_scale, solve, write_calibrated
 from .calibrate import fit_points as pair_fit_points
 
@@ -214,9 +214,10 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     if not pts:
         raise InputError("calibrate --joint", plan.path.name, "members with measured points to fit")
     best = solve(names, lo, hi, x0, pts, run_params_for(plan), jobs=jobs, scheduler=scheduler,
-                 max_evals=max_evals, progress=progress)
+                 max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0)
     values = {n: float(v) for n, v in zip(names, best["x"])}
     report = {"joint": True, "parameters": values, "evaluations": best["evaluations"], "cost": best["cost"],
+              "sqa_line_UA_W_K": best["line_ua"],
               "members": [m.label for m in plan.members], "targets": plan.targets,
               "series": [f"{m.label}:{f}:{p:g}" for m in plan.members for f, p in m.series],
               "mass_flow_weight": plan.mass_flow_weight, "dryness_weight": plan.dryness_weight,
@@ -243,6 +244,9 @@ def write_joint(plan: JointPlan, report: dict) -> None:
     for v, ns in plan.valve_parameters.items():
         path = valves_dir() / f"{v}.toml"
         write_valve_calibrated(path, {n: vals[f"{v}{SEP}{n}"] for n in ns}, head)
+    if report.get("sqa_line_UA_W_K") is not None:
+        write_valve_calibrated(sqa_line.path(), {"UA_W_K": report["sqa_line_UA_W_K"]}, head)
+        sqa_line.reset_cache()
 
 
 def write_valve_calibrated(path: Path, values: dict[str, float], note: str) -> None:
@@ -257,6 +261,8 @@ def joint_bound_warnings(plan: JointPlan, values: dict[str, float], fraction: fl
     """Model-form warnings of the joint fit: a value within ``fraction`` of its range from a bound."""
     out = [bound_warning(f"joint {n}", values[n], q.min, q.max, fraction)
            for n, q in parameters(plan).items() if n in values]
+    if plan.dryness_weight > 0:  # the exhaust line's UA, fitted beside them (sqa_line.py)
+        out.append(bound_warning("joint sqa_line.UA_W_K", sqa_line.calibrated_ua(), *sqa_line.bounds(), fraction))
     return [w for w in out if w]
 
 

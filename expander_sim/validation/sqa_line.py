@@ -1,0 +1,70 @@
+"""The exhaust line between the expander and the steam quality analyser (SQA): what the SQA reads.
+
+The SQA measures the enthalpy h1 of the steam that reaches it (thesis App. D.6, Tables 2-5); between the
+expander's exhaust and the SQA the steam passes a pipe and fittings (and, in the uni-flow tests, a plenum
+chamber, D.6.1) that lose heat to the room. Lumped line at the saturation temperature of the exhaust
+pressure (the wet steam it carries), steady:
+
+    Q_line = UA (T_sat(p_exhaust) - T_ambient)   [W]
+    h1     = h_exhaust - Q_line / mdot            [J/kg]
+    x_SQA  = (h1 - h_f) / (h_g - h_f) = x_exhaust - UA * k,   k = (T_sat - T_ambient) / (mdot (h_g - h_f))
+
+with h_exhaust and mdot the model's mass-averaged exhaust enthalpy and mass flow. The line's UA is the
+rig's, one value for every SQA point (validation_data/sqa_line.toml); since x_SQA is linear in UA, the
+joint calibration profiles it out in closed form (:func:`profile_ua`; variable projection, Golub &
+Pereyra 1973, SIAM J. Numer. Anal. 10, 413-432, doi:10.1137/0710036) instead of iterating on it.
+"""
+from __future__ import annotations
+
+import tomllib
+from functools import lru_cache
+from pathlib import Path
+
+from .data import data_dir
+
+FILE = "sqa_line.toml"
+
+
+@lru_cache(maxsize=None)
+def _file(path: str) -> dict:
+    with open(path, "rb") as fh:
+        return tomllib.load(fh)
+
+
+def path() -> Path:
+    return data_dir() / FILE
+
+
+def bounds() -> tuple[float, float]:
+    """The UA's physical range [W/K] (its ``[calibration.UA_W_K]``)."""
+    c = _file(str(path()))["calibration"]["UA_W_K"]
+    return float(c["min"]), float(c["max"])
+
+
+def calibrated_ua() -> float:
+    """The line's UA [W/K] as the joint calibration wrote it (or the file's starting value)."""
+    d = _file(str(path()))
+    return float((d.get("calibrated") or {}).get("UA_W_K", d["calibration"]["UA_W_K"]["value"]))
+
+
+def dx_per_ua(mdot: float, T_sat: float, h_fg: float, T_ambient: float) -> float | None:
+    """k [1/(W/K)]: how much the SQA's dryness falls per W/K of line UA (None: no through-flow)."""
+    if not (mdot > 0.0) or not (h_fg > 0.0):
+        return None
+    return (T_sat - T_ambient) / (mdot * h_fg)
+
+
+def profile_ua(x_machine: list[float], k: list[float], measured: list[float], weight: list[float],
+               lo: float, hi: float) -> float:
+    """The UA minimising sum (w (x - UA k - meas))^2 over the SQA points, clipped to [lo, hi] (the sum is
+    a parabola in UA, so the clipped minimiser is the bounded one)."""
+    num = sum(w * w * kk * (x - m) for x, kk, m, w in zip(x_machine, k, measured, weight))
+    den = sum(w * w * kk * kk for kk, w in zip(k, weight))
+    if den <= 0.0:
+        return calibrated_ua()
+    return min(hi, max(lo, num / den))
+
+
+def reset_cache() -> None:
+    """Read the file again (after the joint calibration wrote it)."""
+    _file.cache_clear()
