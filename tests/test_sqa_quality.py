@@ -1,4 +1,4 @@
-"""The validation's exhaust dryness as the SQA defines it (compare.sqa_quality) against CoolProp: x = (h - h_f) /
+"""The validation's exhaust dryness as the SQA defines it (compare.exhaust_dryness) against CoolProp: x = (h - h_f) /
 (h_g - h_f) at the exhaust pressure, continuous through x = 1 (tolerance: the property table's 1e-6 relative)."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import CoolProp.CoolProp as CP
 import pytest
 
-from expander_sim.validation.compare import sqa_quality
+from expander_sim.validation.compare import exhaust_dryness
 
 P = 1.14e5  # the Wankel solenoid series' SQA pressure [Pa]
 
@@ -19,15 +19,15 @@ def _res(h, fluid="steam", p=P):
 @pytest.mark.parametrize("x", [0.85, 0.976, 1.0])
 def test_wet_exhaust_is_the_equilibrium_quality(x):
     h = CP.PropsSI("H", "P", P, "Q", x, "Water")
-    assert sqa_quality(_res(h)) == pytest.approx(x, abs=2e-5)
+    assert exhaust_dryness(_res(h)) == pytest.approx(x, abs=2e-5)
 
 
 def test_superheated_exhaust_is_above_one_by_its_enthalpy():
     h_f, h_g = (CP.PropsSI("H", "P", P, "Q", q, "Water") for q in (0.0, 1.0))
     h = CP.PropsSI("H", "P", P, "T", CP.PropsSI("T", "P", P, "Q", 1.0, "Water") + 20.0, "Water")
-    assert sqa_quality(_res(h)) == pytest.approx((h - h_f) / (h_g - h_f), rel=1e-5)
-    assert sqa_quality(_res(h)) > 1.0
+    assert exhaust_dryness(_res(h)) == pytest.approx((h - h_f) / (h_g - h_f), rel=1e-5)
+    assert exhaust_dryness(_res(h)) > 1.0
 
 
 def test_no_enthalpy_no_quality():
-    assert sqa_quality(_res(None)) is None
+    assert exhaust_dryness(_res(None)) is None

@@ -34,7 +34,11 @@ def test_json_intervals_and_records(capsys):
     assert blind == [200, 300, 400, 500, 600]  # with 600: the withheld table's own speeds (issue 10)
     for r in torque:
         assert r["torque_sim_lo_Nm"] < r["torque_sim_Nm"] < r["torque_sim_hi_Nm"]
-        assert r["T_wall_K"] in (303.0, 393.0)  # imposed per series (operating_conditions.csv)
+        if r["fluid"] == "steam":  # solved from the wall's heat balance (operating_conditions.csv wall = balance):
+            # above the exhaust's saturation (~385 K at 1.31 bar), below the supply's 453 K
+            assert 380.0 < r["T_wall_K"] < 453.0
+        else:
+            assert r["T_wall_K"] == 303.0  # imposed (wall = fixed)
     # a prediction interval: at least z x the series' own rms misfit against the p-V torques it was fitted on
     # (the joint fit's targets), whatever the parameters' and the supply pressure's parts add
     for fluid in ("steam", "nitrogen"):
