@@ -19,6 +19,8 @@ from .losses.friction import friction_torque
 from .losses.wall_balance import balance_wall
 from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
+from .solver.first_run import prepare as prepare_kernels
+from .solver.first_run import start_background_compile
 
 __all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_state",
            "sweep"]
@@ -96,6 +98,7 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
     """:func:`run_case` (same keywords) and its :class:`RunState`, to start nearby cases from. A case the
     same as ``start``'s (:func:`case_digest`) is that run: its Result, not solved again."""
     t0 = time.perf_counter()
+    start_background_compile()  # a first run after install: the cycle kernels compile meanwhile
     case = assemble(**case_kw)
     digest = case_digest(case, (traces, settings or SolverSettings(), T_ambient))
     if start is not None and digest == start.digest:
@@ -156,6 +159,25 @@ def _sweep_point(kw: dict) -> dict | SolverError:
         return e
 
 
+def _prepare_pool(kws: list[dict]) -> None:
+    """What every worker of a local sweep needs, done once here before the pool forks (the workers start
+    with it in memory): on a first run after install each worker would otherwise build the same property
+    table from CoolProp and compile the same kernels at the same time. The property tables; the first
+    point's case (the property kernels, the machine's geometry caches); the cycle kernels."""
+    start_background_compile()
+    for name in sorted({str(kw.get("fluid", "steam")) for kw in kws}):
+        get_fluid(name)
+    try:
+        assemble(**{k: v for k, v in kws[0].items() if k not in _RUN_ONLY})
+    except (InputError, SolverError, TypeError):
+        pass  # that point's worker reports it, as without this warm-up
+    prepare_kernels()
+
+
+#: run_case keywords that are not assemble's
+_RUN_ONLY = ("traces", "settings", "progress", "T_ambient", "start")
+
+
 def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None = None,
           progress: Callable[[int, dict | SolverError], None] | None = None, errors: str = "raise",
           **common) -> Iterator[dict | SolverError]:
@@ -173,11 +195,8 @@ def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None 
     from .executor import Executor
 
     kws = [{**common, **c} for c in cases]
-    if scheduler is None:
-        # the property tables once, here, before the pool forks: on a first run every worker would
-        # otherwise build the same table from CoolProp at the same time
-        for name in sorted({str(kw.get("fluid", "steam")) for kw in kws}):
-            get_fluid(name)
+    if scheduler is None and kws:
+        _prepare_pool(kws)
     with Executor(jobs=jobs, scheduler=scheduler) as ex:
         for r in ex.imap(_sweep_point, kws, on_done=progress):
             if isinstance(r, SolverError) and errors == "raise":

@@ -7,10 +7,9 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
-
 from .assemble import Case
 from .errors import InputError
+from .roots import brentq
 from .solver.driver import CycleResult
 from .solver.state import Col
 

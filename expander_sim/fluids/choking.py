@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import B_DX, B_NSEG, B_PATCH, B_WET, B_X0, PS_RSTAR, FluidTable, ps_all
+from .kernels import B_DX, B_NSEG, B_PATCH, B_WET, B_X0, PS_RSTAR, FluidTable, ps_all_called
 
 _GOLD = 0.6180339887498949  # 1 / golden ratio
 
 
 @njit(cache=True, fastmath=False)
 def _flux_at(tab, s0, hu, lpt):
-    rt, ht, Tt, xt, rs, st = ps_all(tab, np.exp(lpt), s0)
+    rt, ht, Tt, xt, rs, st = ps_all_called(tab, np.exp(lpt), s0)
     dh = hu - ht
     if not (dh > 0.0):
         return 0.0
@@ -35,7 +35,7 @@ def critical_ratio(tab, p0, s0):
         if lp0 - lmin < 1e-9:
             out[k] = 1.0
             continue
-        rho0, hu, T0, x0, rs, st = ps_all(tab, p0[k], s0[k])
+        rho0, hu, T0, x0, rs, st = ps_all_called(tab, p0[k], s0[k])
         a = lmin
         b = lp0
         c = b - _GOLD * (b - a)

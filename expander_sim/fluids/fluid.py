@@ -5,7 +5,8 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
-from .kernels import (B_DX, B_NSEG, B_X0, FluidTable, _curve3, _hweights, _locate, props_rho_u, ps_all, psat_of_T, sat_of_p)
+from .kernels import (B_DX, B_NSEG, B_X0, FluidTable, _curve3, _hweights, _locate, props_rho_u, ps_all_called,
+                      psat_of_T, sat_of_p)
 
 
 @njit(cache=True, fastmath=False)
@@ -31,7 +32,7 @@ def _ps_vec(tab, p, s):
     out = np.empty((4, n))
     stat = np.zeros(n, dtype=np.int64)
     for k in range(n):
-        rho, h, T, x, rs, st = ps_all(tab, p[k], s[k])
+        rho, h, T, x, rs, st = ps_all_called(tab, p[k], s[k])
         out[0, k] = rho
         out[1, k] = h
         out[2, k] = T
@@ -69,8 +70,8 @@ def _state_pT_vec(tab, p, T):
         pk = min(max(p[k], tab.p_lo), tab.p_hi) if st == 0 else tab.p_lo
         lp = np.log(pk)
         s_lo, s_hi = _vapour_s_bounds(tab, lp)
-        T_lo = ps_all(tab, pk, s_lo)[2]
-        T_hi = ps_all(tab, pk, s_hi)[2]
+        T_lo = ps_all_called(tab, pk, s_lo)[2]
+        T_hi = ps_all_called(tab, pk, s_hi)[2]
         Tk = T[k]
         # tolerate round-off at the saturation line / T_max
         if not (Tk >= T_lo - 1e-9 * T_lo and Tk <= T_hi + 1e-9 * T_hi):
@@ -79,14 +80,14 @@ def _state_pT_vec(tab, p, T):
         a, b = s_lo, s_hi
         for _ in range(200):
             m = 0.5 * (a + b)
-            if ps_all(tab, pk, m)[2] > Tk:
+            if ps_all_called(tab, pk, m)[2] > Tk:
                 b = m
             else:
                 a = m
             if b - a <= 1e-13 * abs(b) + 1e-14:
                 break
         s = 0.5 * (a + b)
-        rho, h, TT, x, rs, st2 = ps_all(tab, pk, s)
+        rho, h, TT, x, rs, st2 = ps_all_called(tab, pk, s)
         out[0, k] = rho
         out[1, k] = h - pk / rho
         out[2, k] = h
@@ -229,7 +230,7 @@ class Fluid:
         if not (t.p_lo <= p <= t.p_hi):
             raise InputError("p", float(p), f"in [{t.p_lo:.6g}, {t.p_hi:.6g}] Pa")
         s_lo, _ = _vapour_s_bounds(t, float(np.log(p)))
-        return float(ps_all(t, float(p), s_lo)[2])
+        return float(ps_all_called(t, float(p), s_lo)[2])
 
     def _check_dome_p(self, pp) -> None:
         t = self.table

@@ -304,6 +304,14 @@ def ps_all(tab, p, s):
     return ps_core(tab.ps_blk, tab.ps_bnd, tab.ps_F, tab.sp_F, tab.ps_lpmax, tab.sp_x0, tab.sp_dx, p, s, 1)
 
 
+@njit(cache=True, fastmath=False)
+def ps_all_called(tab, p, s):
+    """:func:`ps_all` as a called kernel, not inlined: for the kernels outside the solver's right-hand side
+    (the table build's choking search, Fluid's vector lookups), which call it several times each. Every
+    inlined copy of a lookup costs seconds of compile time on a fresh install; the numbers are the same."""
+    return ps_all(tab, p, s)
+
+
 @njit(cache=True, fastmath=False, inline="always")
 def props_p_s(tab, p, s):
     """Density and enthalpy from pressure and entropy (isentropic expansions, nozzle throat).

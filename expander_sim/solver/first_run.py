@@ -1,7 +1,13 @@
-"""First run after an install: the solver kernels compile once (Numba's disk cache, NUMBA_CACHE_DIR),
-which is most of a fresh install's first run. Say so on stderr and how long it takes; and when a property
-table has to be built too (the other first-run cost), compile the cycle kernel in a second process
-meanwhile (:mod:`.precompile`), so that on two cores the two overlap."""
+"""First run after an install: the kernels compile once into Numba's disk cache (NUMBA_CACHE_DIR), which is
+most of a fresh install's first run. Say so on stderr and how long it takes, and share the work between
+two cores: a second process (:mod:`.precompile`) compiles the chamber right-hand side and then the
+explicit cycle kernel while this one builds the property table and compiles the property kernels; once
+the right-hand side is cached, this process compiles the stiff cycle kernel beside the second one's
+explicit kernel (neither compiles the right-hand side again).
+
+A sweep's parent does all of it before its pool forks (:func:`prepare`), so that its workers load the
+kernels instead of each compiling the same ones at the same time.
+"""
 from __future__ import annotations
 
 import os
@@ -14,46 +20,127 @@ from typing import Iterator
 from .. import fluids
 from ..fluids.cache import needs_compile
 from .explicit import integrate_cycle
+from .kernel import rhs_part
+from .stiff import integrate_cycle_stiff
 
-#: compile time of the explicit cycle kernel on this project's reference 2-core machine [s]
-COMPILE_ESTIMATE_S = 40.0
+#: compile time of the right-hand side plus the explicit cycle kernel, in one process, on this project's
+#: reference 2-core machine [s]
+COMPILE_ESTIMATE_S = 45.0
+#: compile time of the stiff cycle kernel with the right-hand side already cached, same machine [s]
+STIFF_COMPILE_ESTIMATE_S = 12.0
 
-_background: subprocess.Popen | None = None
+
+class _Background:
+    """The second process of :mod:`.precompile`: it prints each kernel's name once that kernel is cached."""
+
+    def __init__(self, kernels: tuple[str, ...]):
+        self.proc = subprocess.Popen([sys.executable, "-m", "expander_sim.solver.precompile", *kernels],
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                     stderr=subprocess.DEVNULL, text=True)
+        self.kernels = kernels
+        self.done: set[str] = set()
+
+    def wait_for(self, name: str) -> None:
+        """Until kernel ``name`` is cached or the process has ended (then the caller compiles what is missing)."""
+        while name in self.kernels and name not in self.done:
+            line = self.proc.stdout.readline()
+            if not line:
+                self.proc.wait()
+                self.done.add(name)  # ended (or failed): nothing more will come
+                return
+            self.done.add(line.strip())
+
+    def wait(self) -> None:
+        self.proc.communicate()
+        self.proc.wait()
+
+
+_background: _Background | None = None
+
+
+def _cold() -> bool:
+    return needs_compile(integrate_cycle) or needs_compile(integrate_cycle_stiff)
 
 
 def start_background_compile() -> None:
-    """Compile the cycle kernel in a second process if it is not cached and there is a second core."""
+    """Start the second process if a cycle kernel is not cached and there is a second core."""
     global _background
-    if _background is not None or (os.cpu_count() or 1) < 2 or not needs_compile(integrate_cycle):
+    if _background is not None or (os.cpu_count() or 1) < 2 or not _cold():
         return
-    print(f"expsim: compiling the cycle kernel in the background (first run after install only, about "
-          f"{COMPILE_ESTIMATE_S:.0f} s)", file=sys.stderr, flush=True)
-    _background = subprocess.Popen([sys.executable, "-m", "expander_sim.solver.precompile"],
-                                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                   stderr=subprocess.DEVNULL)
+    kernels = tuple(k for k, d in (("rhs", rhs_part), ("explicit", integrate_cycle)) if needs_compile(d))
+    if not kernels:
+        return
+    print(f"expsim: compiling the cycle kernels in the background (first run after install only, about "
+          f"{COMPILE_ESTIMATE_S:.0f} s; cached afterwards)", file=sys.stderr, flush=True)
+    _background = _Background(kernels)
 
 
-def _wait_background() -> None:
+def _compile_stiff_here() -> None:
+    """This process's share while the second one compiles the explicit kernel: the stiff kernel, from the
+    cached right-hand side."""
+    if _background is None or not needs_compile(integrate_cycle_stiff):
+        return
+    _background.wait_for("rhs")
+    from .precompile import compile_kernel
+
+    with _notice("the stiff cycle kernel", STIFF_COMPILE_ESTIMATE_S):
+        compile_kernel("stiff")
+
+
+def _finish_background() -> None:
     global _background
+    _compile_stiff_here()
     if _background is not None:
+        if needs_compile(integrate_cycle):
+            t0 = time.perf_counter()
+            print("expsim: waiting for the background compile of the cycle kernel...", file=sys.stderr,
+                  flush=True)
+            _background.wait()
+            print(f"expsim: cycle kernel ready after {time.perf_counter() - t0:.0f} s more", file=sys.stderr,
+                  flush=True)
         _background.wait()
         _background = None
 
 
-@contextmanager
-def compile_notice(dispatcher, what: str) -> Iterator[None]:
-    """Around a call of ``dispatcher``: wait for a background compile of it; then, if it still has to
-    compile, a line before (what, how long it will take) and one after (how long it took)."""
-    if dispatcher is integrate_cycle:
-        _wait_background()
-    if not needs_compile(dispatcher):
-        yield
+def prepare() -> None:
+    """Have both cycle kernels compiled (cached) now: a sweep's parent calls it before its pool forks, so
+    that its workers load them rather than compile them, each the same, at the same time."""
+    if not _cold():
         return
-    print(f"expsim: compiling {what} (first run after install only, about {COMPILE_ESTIMATE_S:.0f} s; "
+    start_background_compile()
+    if _background is not None:
+        _finish_background()
+        return
+    from .precompile import compile_kernel  # one core: in turn, here
+
+    for name, disp, what in (("explicit", integrate_cycle, "the cycle kernel"),
+                             ("stiff", integrate_cycle_stiff, "the stiff cycle kernel")):
+        if needs_compile(disp):
+            with _notice(what, COMPILE_ESTIMATE_S):
+                compile_kernel(name)
+
+
+@contextmanager
+def _notice(what: str, estimate_s: float) -> Iterator[None]:
+    print(f"expsim: compiling {what} (first run after install only, about {estimate_s:.0f} s; "
           f"cached afterwards)...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     yield
     print(f"expsim: compiled {what} in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+
+
+@contextmanager
+def compile_notice(dispatcher, what: str) -> Iterator[None]:
+    """Around a call of ``dispatcher``: finish a background compile first (this process's share of it
+    included); then, if it still has to compile, a line before (what, how long it will take) and one
+    after (how long it took)."""
+    if _background is not None:
+        _finish_background()
+    if not needs_compile(dispatcher):
+        yield
+        return
+    with _notice(what, COMPILE_ESTIMATE_S):
+        yield
 
 
 fluids.TABLE_BUILD_HOOKS.append(start_background_compile)

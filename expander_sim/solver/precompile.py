@@ -1,19 +1,28 @@
-"""Compile the explicit cycle kernel into Numba's disk cache without running it: ``python -m
-expander_sim.solver.precompile``. The first run after an install starts this in a second process while
-the first builds its property table (:mod:`.first_run`), so the two largest first-run costs overlap.
+"""Compile the cycle kernels into Numba's disk cache without running them: ``python -m
+expander_sim.solver.precompile [rhs] [explicit] [stiff]`` (default: all three, in that order), printing
+each name on stdout once its compile is cached. The first run after an install starts this in a second
+process (:mod:`.first_run`) while it builds its property table and compiles the property kernels.
 
-The signature is that of the driver's call (:func:`expander_sim.solver.driver.solve_cycles`), built
+``rhs`` is the chamber right-hand side (:func:`expander_sim.solver.kernel.rhs_part`), the bulk of both
+integrators' compile time; with it cached, the explicit and the stiff integrator can be compiled at the
+same time in two processes without either compiling it again.
+
+The signatures are those of the driver's calls (:func:`expander_sim.solver.driver.solve_cycles`), built
 from typed stand-ins: Numba keys its cache on argument types only (dtype, rank, layout), not on sizes.
 """
 from __future__ import annotations
+
+import sys
 
 import numpy as np
 from numba import typeof
 
 from ..fluids.kernels import FluidTable
 from .explicit import integrate_cycle
-from .kernel import MachineArrays
+from .kernel import MachineArrays, rhs_part
+from .stiff import integrate_cycle_stiff
 
+KERNELS = ("rhs", "explicit", "stiff")
 _RANKS = {"ru_blk": 2, "ru_bnd": 4, "ru_F": 5, "ps_blk": 2, "ps_bnd": 4, "ps_F": 5, "sp_F": 3, "st_F": 3}
 _INT_ARRAYS = ("path_a", "path_b", "heat_model")
 
@@ -31,18 +40,45 @@ def _stand_in(cls, ranks: dict) -> tuple:
     return cls(**vals)
 
 
-def cycle_signature() -> tuple:
-    """Numba argument types of the driver's ``integrate_cycle`` call."""
+def _tables() -> tuple:
     tab = _stand_in(FluidTable, _RANKS)
     mach = _stand_in(MachineArrays, {"V": 2, "dV": 2, "A_wall": 2, "path_a": 1, "path_b": 1, "CA": 2,
                                      "res_p": 1, "res_h": 1, "res_s": 1, "heat_model": 1, "heat_par": 2})
+    return tab, mach
+
+
+def cycle_signature() -> tuple:
+    """Numba argument types of the driver's ``integrate_cycle`` / ``integrate_cycle_stiff`` call."""
+    tab, mach = _tables()
     a1, a2, a3 = np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1, 1))
     args = (tab, mach, 0.0, a1, 0.0, a1, np.float64(0.0), np.float64(0.0), 1, False, a3, a2, a1, a1, 1)
     return tuple(typeof(a) for a in args)
 
 
-def main() -> None:
-    integrate_cycle.compile(cycle_signature())
+def rhs_signature() -> tuple:
+    """Numba argument types of the integrators' ``rhs_part`` calls (``rhs``'s and the stiff Jacobian's)."""
+    tab, mach = _tables()
+    a1, a2 = np.zeros(1), np.zeros((1, 1))
+    args = (tab, mach, 0.0, a1, a1, a2, a1, a2, np.int64(-1), np.bool_(False))
+    return tuple(typeof(a) for a in args)
+
+
+def compile_kernel(name: str) -> None:
+    """Compile (or load from the disk cache) kernel ``name`` of :data:`KERNELS`."""
+    if name == "rhs":
+        rhs_part.compile(rhs_signature())
+    elif name == "explicit":
+        integrate_cycle.compile(cycle_signature())
+    elif name == "stiff":
+        integrate_cycle_stiff.compile(cycle_signature())
+    else:
+        raise ValueError(f"kernel {name!r} is not one of {', '.join(KERNELS)}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    for name in (argv if argv is not None else sys.argv[1:]) or KERNELS:
+        compile_kernel(name)
+        print(name, flush=True)
 
 
 if __name__ == "__main__":
