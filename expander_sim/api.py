@@ -19,7 +19,6 @@ from .losses.friction import friction_torque
 from .losses.wall_balance import balance_wall
 from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
-from .solver.first_run import prepare as prepare_kernels
 from .solver.first_run import start_background_compile
 
 __all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_state",
@@ -162,8 +161,10 @@ def _sweep_point(kw: dict) -> dict | SolverError:
 def _prepare_pool(kws: list[dict]) -> None:
     """What every worker of a local sweep needs, done once here before the pool forks (the workers start
     with it in memory): on a first run after install each worker would otherwise build the same property
-    table from CoolProp and compile the same kernels at the same time. The property tables; the first
-    point's case (the property kernels, the machine's geometry caches); the cycle kernels."""
+    table from CoolProp and compile the same kernels at the same time. The property tables and the first
+    point's case (the property kernels, the machine's geometry caches) here; the cycle kernels start
+    compiling in the background now and are finished by the executor before it forks
+    (:func:`expander_sim.solver.first_run.prepare`)."""
     start_background_compile()
     for name in sorted({str(kw.get("fluid", "steam")) for kw in kws}):
         get_fluid(name)
@@ -171,7 +172,6 @@ def _prepare_pool(kws: list[dict]) -> None:
         assemble(**{k: v for k, v in kws[0].items() if k not in _RUN_ONLY})
     except (InputError, SolverError, TypeError):
         pass  # that point's worker reports it, as without this warm-up
-    prepare_kernels()
 
 
 #: run_case keywords that are not assemble's

@@ -168,6 +168,9 @@ class Executor:
             yield from self._dask_completed(fn, args)
             return
         if self._pool is None:
+            from .solver.first_run import prepare
+
+            prepare()  # the cycle kernels compiled once, here, not by every worker at the same time
             self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_context(),
                                              initializer=_worker_init)
         futs: dict[Future, int] = {self._pool.submit(_call, fn, a): i for i, a in enumerate(args)}

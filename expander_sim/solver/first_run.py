@@ -1,9 +1,9 @@
 """First run after an install: the kernels compile once into Numba's disk cache (NUMBA_CACHE_DIR), which is
 most of a fresh install's first run. Say so on stderr and how long it takes, and share the work between
 two cores: a second process (:mod:`.precompile`) compiles the chamber right-hand side and then the
-explicit cycle kernel while this one builds the property table and compiles the property kernels; once
-the right-hand side is cached, this process compiles the stiff cycle kernel beside the second one's
-explicit kernel (neither compiles the right-hand side again).
+explicit cycle kernel while this one builds the property table, compiles the property kernels and then
+the stiff cycle kernel (its Jacobian's one-chamber right-hand side first; the stages' right-hand side it
+loads once the second process has cached it, instead of compiling it again).
 
 A sweep's parent does all of it before its pool forks (:func:`prepare`), so that its workers load the
 kernels instead of each compiling the same ones at the same time.
@@ -20,14 +20,14 @@ from typing import Iterator
 from .. import fluids
 from ..fluids.cache import needs_compile
 from .explicit import integrate_cycle
-from .kernel import rhs_part
+from .kernel import rhs
 from .stiff import integrate_cycle_stiff
 
 #: compile time of the right-hand side plus the explicit cycle kernel, in one process, on this project's
 #: reference 2-core machine [s]
 COMPILE_ESTIMATE_S = 45.0
-#: compile time of the stiff cycle kernel with the right-hand side already cached, same machine [s]
-STIFF_COMPILE_ESTIMATE_S = 12.0
+#: compile time of the stiff cycle kernel with the stages' right-hand side already cached, same machine [s]
+STIFF_COMPILE_ESTIMATE_S = 35.0
 
 
 class _Background:
@@ -67,7 +67,7 @@ def start_background_compile() -> None:
     global _background
     if _background is not None or (os.cpu_count() or 1) < 2 or not _cold():
         return
-    kernels = tuple(k for k, d in (("rhs", rhs_part), ("explicit", integrate_cycle)) if needs_compile(d))
+    kernels = tuple(k for k, d in (("rhs", rhs), ("explicit", integrate_cycle)) if needs_compile(d))
     if not kernels:
         return
     print(f"expsim: compiling the cycle kernels in the background (first run after install only, about "
@@ -76,14 +76,15 @@ def start_background_compile() -> None:
 
 
 def _compile_stiff_here() -> None:
-    """This process's share while the second one compiles the explicit kernel: the stiff kernel, from the
-    cached right-hand side."""
+    """This process's share while the second one compiles the right-hand side and the explicit kernel: the
+    stiff kernel, loading the right-hand side the second one has cached."""
     if _background is None or not needs_compile(integrate_cycle_stiff):
         return
-    _background.wait_for("rhs")
     from .precompile import compile_kernel
 
     with _notice("the stiff cycle kernel", STIFF_COMPILE_ESTIMATE_S):
+        compile_kernel("jacobian")
+        _background.wait_for("rhs")
         compile_kernel("stiff")
 
 

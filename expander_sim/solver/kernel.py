@@ -224,9 +224,7 @@ def rhs(tab, mach, theta, y, f, st, flows, nodes):
     """dy/dtheta of the state vector (layout in the module docstring). Returns the table status.
 
     ``st`` (n_ch, N_COL), ``flows`` (n_paths,) and ``nodes`` (:func:`new_node_cache`) are work arrays."""
-    # typed arguments, not literals: Numba specialises a callee on literal arguments, so ``-1, False``
-    # would compile a second copy of rhs_part (40 s on a fresh install) beside the stiff Jacobian's
-    return rhs_part(tab, mach, theta, y, f, st, flows, nodes, np.int64(-1), np.bool_(False))
+    return rhs_part(tab, mach, theta, y, f, st, flows, nodes, -1, False)
 
 
 @njit(cache=True, inline="always")

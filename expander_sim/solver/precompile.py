@@ -1,11 +1,14 @@
 """Compile the cycle kernels into Numba's disk cache without running them: ``python -m
-expander_sim.solver.precompile [rhs] [explicit] [stiff]`` (default: all three, in that order), printing
-each name on stdout once its compile is cached. The first run after an install starts this in a second
-process (:mod:`.first_run`) while it builds its property table and compiles the property kernels.
+expander_sim.solver.precompile [KERNEL ...]`` (:data:`KERNELS`, default all, in that order), printing each
+name on stdout once its compile is cached. The first run after an install starts this for ``rhs`` and
+``explicit`` in a second process (:mod:`.first_run`) while it builds its property table, compiles the
+property kernels and then ``jacobian`` and ``stiff`` itself.
 
-``rhs`` is the chamber right-hand side (:func:`expander_sim.solver.kernel.rhs_part`), the bulk of both
-integrators' compile time; with it cached, the explicit and the stiff integrator can be compiled at the
-same time in two processes without either compiling it again.
+``rhs`` is the chamber right-hand side as every integrator stage calls it (:func:`.kernel.rhs`: Numba
+specialises :func:`.kernel.rhs_part` on its literal "every chamber" arguments, which folds the one-chamber
+branches away: without it the explicit cases of benches/bench_solver.py took 6-15 % more CPU); ``jacobian`` is the one-chamber right-hand
+side of the stiff kernel's Jacobian (rhs_part on typed arguments). Each is most of its integrator's compile
+time; with ``rhs`` cached, the stiff kernel loads it instead of compiling it again.
 
 The signatures are those of the driver's calls (:func:`expander_sim.solver.driver.solve_cycles`), built
 from typed stand-ins: Numba keys its cache on argument types only (dtype, rank, layout), not on sizes.
@@ -19,10 +22,10 @@ from numba import typeof
 
 from ..fluids.kernels import FluidTable
 from .explicit import integrate_cycle
-from .kernel import MachineArrays, rhs_part
+from .kernel import MachineArrays, rhs, rhs_part
 from .stiff import integrate_cycle_stiff
 
-KERNELS = ("rhs", "explicit", "stiff")
+KERNELS = ("rhs", "explicit", "jacobian", "stiff")
 _RANKS = {"ru_blk": 2, "ru_bnd": 4, "ru_F": 5, "ps_blk": 2, "ps_bnd": 4, "ps_F": 5, "sp_F": 3, "st_F": 3}
 _INT_ARRAYS = ("path_a", "path_b", "heat_model")
 
@@ -56,17 +59,23 @@ def cycle_signature() -> tuple:
 
 
 def rhs_signature() -> tuple:
-    """Numba argument types of the integrators' ``rhs_part`` calls (``rhs``'s and the stiff Jacobian's)."""
+    """Numba argument types of the integrators' ``rhs`` calls."""
     tab, mach = _tables()
     a1, a2 = np.zeros(1), np.zeros((1, 1))
-    args = (tab, mach, 0.0, a1, a1, a2, a1, a2, np.int64(-1), np.bool_(False))
-    return tuple(typeof(a) for a in args)
+    return tuple(typeof(a) for a in (tab, mach, 0.0, a1, a1, a2, a1, a2))
+
+
+def jacobian_signature() -> tuple:
+    """Numba argument types of the stiff kernel's ``rhs_part`` call (one chamber: typed, not literal)."""
+    return rhs_signature() + (typeof(np.int64(0)), typeof(np.bool_(False)))
 
 
 def compile_kernel(name: str) -> None:
     """Compile (or load from the disk cache) kernel ``name`` of :data:`KERNELS`."""
     if name == "rhs":
-        rhs_part.compile(rhs_signature())
+        rhs.compile(rhs_signature())
+    elif name == "jacobian":
+        rhs_part.compile(jacobian_signature())
     elif name == "explicit":
         integrate_cycle.compile(cycle_signature())
     elif name == "stiff":

@@ -1,0 +1,66 @@
+"""First run after an install: the background precompile compiles the signatures the integrators call
+(else its work is wasted and the run compiles again), a sweep's workers compile nothing, and a cold run
+says what it is doing; brentq without scipy.optimize gives scipy's floats."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+from expander_sim.api import run_case
+from expander_sim.roots import brentq
+from expander_sim.solver.driver import SolverSettings
+from expander_sim.solver.kernel import rhs, rhs_part
+from expander_sim.solver.precompile import cycle_signature, jacobian_signature, rhs_signature
+from expander_sim.solver.stiff import integrate_cycle_stiff
+
+_PISTON = dict(geometry="pdsim_piston", fluid="nitrogen", p_supply=501325.0, T_supply=298.15,
+               p_exhaust=50132.5, rpm=3600.0, losses="none")
+
+
+def test_precompile_signatures_are_the_integrators_calls():
+    run_case(**_PISTON)
+    run_case(**_PISTON, settings=SolverSettings(method="stiff"))
+    assert cycle_signature() in integrate_cycle_stiff.signatures
+    assert rhs_signature() in rhs.signatures
+    assert jacobian_signature() in rhs_part.signatures
+
+
+def test_brentq_is_scipys_float_for_float():
+    from scipy.optimize import brentq as scipy_brentq
+
+    fs = [lambda x: x ** 3 - 2 * x - 5, lambda x: math.cos(x) - x, lambda x: math.exp(x) - 3.7,
+          lambda x: (x - 1.234567) ** 5, lambda x: math.atan(50 * (x - 0.3)), lambda x: x * x - 2.0]
+    outcomes = set()
+    for f in fs:
+        for k in range(40):
+            a, b = -3.0 + 0.107 * k, 1.3 + 0.0671 * k
+            for xtol in (1e-6, 2e-12, 1e-3):
+                got = []
+                for solve in (scipy_brentq, brentq):
+                    try:
+                        got.append(solve(f, a, b, xtol=xtol))
+                    except (ValueError, RuntimeError) as e:
+                        got.append(type(e).__name__)
+                assert got[0] == got[1], (a, b, xtol, got)
+                outcomes.add(type(got[0]).__name__)
+    assert outcomes == {"float", "str"}  # both roots and refusals were compared
+
+
+@pytest.mark.slow
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="the background compile needs a second core")
+def test_cold_sweep_compiles_each_kernel_once_and_says_so(tmp_path):
+    env = {**os.environ, "EXPSIM_CACHE": str(tmp_path / "tables"), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    p = subprocess.run([sys.executable, "-m", "expander_sim.cli", "sweep", "--geometry", "wankel", "--rpm",
+                        "200,300", "--jobs", "2", "--quiet"], env=env, capture_output=True, text=True,
+                       timeout=900)
+    assert p.returncode == 0, p.stderr
+    err = p.stderr
+    assert err.count("building the Water property table") == 1
+    assert err.count("compiling the cycle kernels in the background") == 1 and "about" in err
+    # the parent compiles the stiff kernel once before the pool forks; the workers compile nothing
+    assert err.count("compiling the stiff cycle kernel") == 1
+    assert "compiling the cycle kernel (" not in err
+    assert len(p.stdout.strip().splitlines()) == 3  # header and both points
