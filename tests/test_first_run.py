@@ -12,20 +12,47 @@ import pytest
 from expander_sim.api import run_case
 from expander_sim.roots import brentq
 from expander_sim.solver.driver import SolverSettings
-from expander_sim.solver.kernel import rhs, rhs_part
-from expander_sim.solver.precompile import cycle_signature, jacobian_signature, rhs_signature
+from expander_sim.solver.precompile import cycle_signature
 from expander_sim.solver.stiff import integrate_cycle_stiff
 
 _PISTON = dict(geometry="pdsim_piston", fluid="nitrogen", p_supply=501325.0, T_supply=298.15,
                p_exhaust=50132.5, rpm=3600.0, losses="none")
 
 
-def test_precompile_signatures_are_the_integrators_calls():
-    run_case(**_PISTON)
+def test_precompile_signature_is_the_stiff_drivers_call():
     run_case(**_PISTON, settings=SolverSettings(method="stiff"))
     assert cycle_signature() in integrate_cycle_stiff.signatures
-    assert rhs_signature() in rhs.signatures
-    assert jacobian_signature() in rhs_part.signatures
+
+
+_STIFF_ON_CACHED_RHS = """
+from numba.core import event
+from expander_sim.solver.precompile import compile_kernel
+compile_kernel("rhs")
+compile_kernel("jacobian")
+names = []
+class Seen(event.Listener):
+    def on_start(self, ev):
+        f = getattr((ev.data or {}).get("dispatcher"), "py_func", None)
+        if f is not None:
+            names.append(f.__name__)
+    def on_end(self, ev):
+        pass
+with event.install_listener("numba:compile", Seen()):
+    compile_kernel("stiff")
+print(" ".join(names))
+"""
+
+
+@pytest.mark.slow
+def test_stiff_kernel_compiles_no_right_hand_side_once_they_are_cached(tmp_path):
+    # the precompiled signatures must be the ones the stiff kernel calls, else it compiles them again
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    p = subprocess.run([sys.executable, "-c", _STIFF_ON_CACHED_RHS], env=env, capture_output=True, text=True,
+                       timeout=900)
+    assert p.returncode == 0, p.stderr
+    compiled = p.stdout.split()
+    assert "integrate_cycle_stiff" in compiled
+    assert "rhs" not in compiled and "rhs_part" not in compiled, compiled
 
 
 def test_brentq_is_scipys_float_for_float():

@@ -26,7 +26,7 @@ N_GRID = 100
 #: the first-run notice scales it with the node count
 BUILD_ESTIMATE_S = 20.0
 #: compile time of the property kernels a run needs first (Fluid's vector kernels), same machine [s]
-PROPERTY_COMPILE_ESTIMATE_S = 25.0
+PROPERTY_COMPILE_ESTIMATE_S = 10.0
 
 _ALIASES = {"steam": "Water", "water": "Water", "nitrogen": "Nitrogen", "n2": "Nitrogen", "air": "Air"}
 _RANGE_KEYS = ("p_min", "p_max", "T_max", "p_dome_max", "n_grid")
