@@ -43,17 +43,33 @@ def upstream_state(tab, p0, s0):
 
     Split out so that the solver evaluates it once per upstream node and right-hand side, however many
     paths that node feeds."""
-    rho0, hu, T0, x0, rstar, st0 = ps_core(tab.ps_blk, tab.ps_bnd, tab.ps_F, tab.sp_F, tab.ps_lpmax, tab.sp_x0,
-                                           tab.sp_dx, p0, s0, 2)
-    return hu, rstar
+    return upstream_state_arrays(tab.ps_blk, tab.ps_bnd, tab.ps_F, tab.sp_F, tab.ps_lpmax, tab.sp_x0, tab.sp_dx,
+                                 p0, s0)
 
 
 @njit(cache=True, fastmath=False, inline="always")
 def throat_flux(tab, hu, pt, s0):
     """Mass flux [kg/m2/s] with the throat at pt [Pa] on the isentrope s0, hu = h(p0, s0) [J/kg]
     (:func:`upstream_state`); pt must already be max(p_back, r* p0)."""
-    rt, ht, Tt, xt, rs, st = ps_core(tab.ps_blk, tab.ps_bnd, tab.ps_F, tab.sp_F, tab.ps_lpmax, tab.sp_x0,
-                                     tab.sp_dx, pt, s0, 3)
+    return throat_flux_arrays(tab.ps_blk, tab.ps_bnd, tab.ps_F, tab.sp_F, tab.ps_lpmax, tab.sp_x0, tab.sp_dx,
+                              hu, pt, s0)
+
+
+# The two halves on the (p, s) table's arrays (the arguments of fluids.kernels.ps_core), for the chamber
+# kernel, which takes them out of the table once per right-hand side: every read of an array from the
+# FluidTable tuple costs a reference-count increment/decrement pair, and the kernel's path loop would
+# otherwise pay several per path (about half of a Wankel right-hand side).
+@njit(cache=True, fastmath=False, inline="always")
+def upstream_state_arrays(blk, bnd, F, S, xmax, sx0, sdx, p0, s0):
+    """:func:`upstream_state` on the (p, s) table's arrays."""
+    rho0, hu, T0, x0, rstar, st0 = ps_core(blk, bnd, F, S, xmax, sx0, sdx, p0, s0, 2)
+    return hu, rstar
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def throat_flux_arrays(blk, bnd, F, S, xmax, sx0, sdx, hu, pt, s0):
+    """:func:`throat_flux` on the (p, s) table's arrays."""
+    rt, ht, Tt, xt, rs, st = ps_core(blk, bnd, F, S, xmax, sx0, sdx, pt, s0, 3)
     dh = hu - ht
     if not (dh > 0.0):
         return 0.0

@@ -201,7 +201,8 @@ def _segment(blk, bnd, xmax, n, x, y):
 
 
 @njit(cache=True, fastmath=False, inline="always")
-def _ru_core(blk, bnd, F, lrmax, rho, u):
+def ru_core(blk, bnd, F, lrmax, rho, u):
+    """:func:`props_rho_u` on unpacked table arrays (for callers that take them out of the table once)."""
     lr = np.log(rho) if rho > 0.0 else -1e300
     lr, u, i, wx0, wx1, dx0, dx1, pt, wet, t, st = _segment(blk, bnd, lrmax, F.shape[2], lr, u)
     if not wet:
@@ -236,7 +237,7 @@ def props_rho_u(tab, rho, u):
     a [m/s] (homogeneous-equilibrium sound speed in the wet region), status (0 inside, 1 clamped to the
     table edge)). Reference: CoolProp HEOS (Bell et al. 2014, DOI 10.1021/ie4033999), IAPWS-95 for water.
     """
-    return _ru_core(tab.ru_blk, tab.ru_bnd, tab.ru_F, tab.ru_lrmax, rho, u)
+    return ru_core(tab.ru_blk, tab.ru_bnd, tab.ru_F, tab.ru_lrmax, rho, u)
 
 
 @njit(cache=True, fastmath=False, inline="always")

@@ -25,8 +25,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..flow.nozzle import throat_flux, upstream_state
-from ..fluids.kernels import props_rho_u
+from ..flow.nozzle import throat_flux_arrays, upstream_state_arrays
+from ..fluids.kernels import ru_core
 from ..losses.wall import wall_exchange
 from .state import (COL_A_WALL, COL_DV, COL_H, COL_P, COL_RHO, COL_S, COL_T, COL_V, COL_X, i_energy,
                     i_film, i_film_enthalpy, i_heat, i_mass, i_path_enthalpy, i_path_mass, i_work)
@@ -57,18 +57,26 @@ class MachineArrays(NamedTuple):
 DP_LINEAR = 2e-3
 
 @njit(cache=True, inline="always")
-def grid_volume(mach, i, theta):
-    """Chamber volume [m3] and dV/dtheta [m3/rad] by cubic Hermite interpolation of the sampled grid."""
-    n = mach.V.shape[1]
-    h = mach.cycle / n
-    t = theta % mach.cycle
+def _grid_cell(n, cycle, theta):
+    """Cell ``j`` (next node ``j1``, periodic), local coordinate and spacing of ``theta`` on the periodic
+    grid of ``n`` nodes over ``cycle``."""
+    h = cycle / n
+    t = theta % cycle
     j = int(t / h)
     if j >= n:
         j = n - 1
     s = t / h - j
     j1 = j + 1 if j + 1 < n else 0
-    v0, v1 = mach.V[i, j], mach.V[i, j1]
-    d0, d1 = mach.dV[i, j] * h, mach.dV[i, j1] * h
+    return j, j1, s, h
+
+
+@njit(cache=True, inline="always")
+def _volume(V, dV, cycle, i, theta):
+    """Volume [m3] and dV/dtheta [m3/rad] of chamber ``i`` by cubic Hermite interpolation of the sampled
+    grids ``V``, ``dV`` (n_ch, n_grid)."""
+    j, j1, s, h = _grid_cell(V.shape[1], cycle, theta)
+    v0, v1 = V[i, j], V[i, j1]
+    d0, d1 = dV[i, j] * h, dV[i, j1] * h
     s2 = s * s
     s3 = s2 * s
     v = (2 * s3 - 3 * s2 + 1) * v0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * v1 + (s3 - s2) * d1
@@ -77,33 +85,30 @@ def grid_volume(mach, i, theta):
 
 
 @njit(cache=True, inline="always")
-def grid_linear(row, cycle, theta):
-    """Periodic linear interpolation of one sampled row (areas)."""
-    n = row.shape[0]
-    h = cycle / n
-    t = theta % cycle
-    j = int(t / h)
-    if j >= n:
-        j = n - 1
-    s = t / h - j
-    j1 = j + 1 if j + 1 < n else 0
-    return row[j] * (1.0 - s) + row[j1] * s
+def _row_linear(A, r, cycle, theta):
+    """Periodic linear interpolation of row ``r`` of the sampled array ``A`` (read in place: a row view
+    would cost a reference-count pair)."""
+    j, j1, s, h = _grid_cell(A.shape[1], cycle, theta)
+    return A[r, j] * (1.0 - s) + A[r, j1] * s
 
 
 @njit(cache=True, inline="always")
 def chamber_states(tab, mach, theta, y, st, only):
     """Fill ``st`` (n_ch, N_COL), columns named in :mod:`.state`, for every chamber (``only`` < 0) or for
     chamber ``only`` alone. Returns the worst table status."""
-    n = mach.V.shape[0]
+    # arrays out of the tuples once, not per chamber (each tuple read is a reference-count pair)
+    V, dV, A_wall, cycle = mach.V, mach.dV, mach.A_wall, mach.cycle
+    ru_blk, ru_bnd, ru_F, ru_lrmax = tab.ru_blk, tab.ru_bnd, tab.ru_F, tab.ru_lrmax
+    n = V.shape[0]
     status = 0
     for i in range(n):
         if only >= 0 and i != only:
             continue
-        v, dv = grid_volume(mach, i, theta)
+        v, dv = _volume(V, dV, cycle, i, theta)
         m = y[i_mass(n, i)]
         rho = m / v
         u = y[i_energy(n, i)] / m
-        p, T, x, h, s, a, stat = props_rho_u(tab, rho, u)
+        p, T, x, h, s, a, stat = ru_core(ru_blk, ru_bnd, ru_F, ru_lrmax, rho, u)
         if stat > status:
             status = stat
         st[i, COL_P] = p
@@ -114,7 +119,7 @@ def chamber_states(tab, mach, theta, y, st, only):
         st[i, COL_RHO] = rho
         st[i, COL_V] = v
         st[i, COL_DV] = dv
-        st[i, COL_A_WALL] = grid_linear(mach.A_wall[i], mach.cycle, theta)
+        st[i, COL_A_WALL] = _row_linear(A_wall, i, cycle, theta)
     return status
 
 
@@ -145,22 +150,26 @@ def new_node_cache(mach):
 
 
 @njit(cache=True, inline="always")
-def path_flow(tab, mach, k, theta, st, nodes):
-    """Mass flow a -> b [kg/s] and the enthalpy flow it carries [W] through path ``k``."""
-    ca = grid_linear(mach.CA[k], mach.cycle, theta)
+def _end_state(st, res_p, res_h, res_s, n, node):
+    """Pressure, specific enthalpy and entropy of one end of a path: chamber ``node`` (< n) or reservoir."""
+    if node < n:
+        return st[node, COL_P], st[node, COL_H], st[node, COL_S]
+    return res_p[node - n], res_h[node - n], res_s[node - n]
+
+
+@njit(cache=True, inline="always")
+def _path_flow(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, CA, path_a, path_b, res_p, res_h, res_s,
+               cycle, n, k, theta, st, nodes):
+    """Mass flow a -> b [kg/s] and the enthalpy flow it carries [W] through path ``k``, on the arrays of
+    the (p, s) table and of the machine (taken out of the tuples once per right-hand side by
+    :func:`rhs_part`: a tuple read per path is a reference-count pair each)."""
+    ca = _row_linear(CA, k, cycle, theta)
     if ca <= 0.0:
         return 0.0, 0.0
-    n = mach.V.shape[0]
-    a = mach.path_a[k]
-    b = mach.path_b[k]
-    if a < n:
-        pa, ha, sa = st[a, COL_P], st[a, COL_H], st[a, COL_S]
-    else:
-        pa, ha, sa = mach.res_p[a - n], mach.res_h[a - n], mach.res_s[a - n]
-    if b < n:
-        pb, hb, sb = st[b, COL_P], st[b, COL_H], st[b, COL_S]
-    else:
-        pb, hb, sb = mach.res_p[b - n], mach.res_h[b - n], mach.res_s[b - n]
+    a = path_a[k]
+    b = path_b[k]
+    pa, ha, sa = _end_state(st, res_p, res_h, res_s, n, a)
+    pb, hb, sb = _end_state(st, res_p, res_h, res_s, n, b)
     # one call site of the (inlined) nozzle: upstream state and sign first
     sign = 1.0
     up = a
@@ -169,13 +178,20 @@ def path_flow(tab, mach, k, theta, st, nodes):
         pa, pb = pb, pa
         ha, sa = hb, sb
         up = b
-    md = sign * ca * _regular_flux(tab, nodes, up, pa, sa, pb)
+    md = sign * ca * _regular_flux_arrays(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, nodes, up, pa, sa, pb)
     return md, md * ha
 
 
 @njit(cache=True, inline="always")
 def _regular_flux(tab, nodes, up, p_up, s_up, p_down):
-    """Nozzle mass flux [kg/m2/s] from node ``up`` with the linear tail below DP_LINEAR (see the constant).
+    """Nozzle mass flux [kg/m2/s] from node ``up`` with the linear tail below DP_LINEAR (see the constant)."""
+    return _regular_flux_arrays(tab.ps_blk, tab.ps_bnd, tab.ps_F, tab.sp_F, tab.ps_lpmax, tab.sp_x0, tab.sp_dx,
+                                nodes, up, p_up, s_up, p_down)
+
+
+@njit(cache=True, inline="always")
+def _regular_flux_arrays(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, nodes, up, p_up, s_up, p_down):
+    """:func:`_regular_flux` on the (p, s) table's arrays.
 
     One call site of :func:`_node_flux` (and there of each table lookup): every inlined copy of a lookup
     costs compile time on a fresh install."""
@@ -186,7 +202,7 @@ def _regular_flux(tab, nodes, up, p_up, s_up, p_down):
         if g == g:
             return (r / DP_LINEAR) * g
         p_down = p_up * (1.0 - DP_LINEAR)
-    g = _node_flux(tab, nodes, up, p_up, s_up, p_down)
+    g = _node_flux(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, nodes, up, p_up, s_up, p_down)
     if tail:
         nodes[up, NC_TAIL] = g
         return (r / DP_LINEAR) * g
@@ -194,7 +210,7 @@ def _regular_flux(tab, nodes, up, p_up, s_up, p_down):
 
 
 @njit(cache=True, inline="always")
-def _node_flux(tab, nodes, up, p0, s0, p_back):
+def _node_flux(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, nodes, up, p0, s0, p_back):
     """:func:`expander_sim.flow.nozzle.mass_flux` from node ``up`` (state p0, s0), its upstream half and
     choked value taken from the node cache."""
     if not (p_back < p0):
@@ -202,7 +218,7 @@ def _node_flux(tab, nodes, up, p0, s0, p_back):
     hu = nodes[up, NC_HU]
     rstar = nodes[up, NC_RSTAR]
     if not (hu == hu):
-        hu, rstar = upstream_state(tab, p0, s0)
+        hu, rstar = upstream_state_arrays(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, p0, s0)
         nodes[up, NC_HU] = hu
         nodes[up, NC_RSTAR] = rstar
     pt = rstar * p0
@@ -213,7 +229,7 @@ def _node_flux(tab, nodes, up, p0, s0, p_back):
             return g
     else:
         pt = p_back
-    g = throat_flux(tab, hu, pt, s0)
+    g = throat_flux_arrays(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, hu, pt, s0)
     if choked:
         nodes[up, NC_CHOKED] = g
     return g
@@ -228,16 +244,13 @@ def rhs(tab, mach, theta, y, f, st, flows, nodes):
 
 
 @njit(cache=True, inline="always")
-def _upstream_h(mach, j, st):
-    """Specific enthalpy [J/kg] of the upstream end of path ``j`` (as :func:`path_flow` picks it)."""
-    n = mach.V.shape[0]
-    a = mach.path_a[j]
-    b = mach.path_b[j]
-    pa = st[a, COL_P] if a < n else mach.res_p[a - n]
-    pb = st[b, COL_P] if b < n else mach.res_p[b - n]
+def _upstream_h(st, res_p, res_h, res_s, n, a, b):
+    """Specific enthalpy [J/kg] of the upstream end of the path a -> b (as :func:`_path_flow` picks it)."""
+    pa, ha, sa = _end_state(st, res_p, res_h, res_s, n, a)
+    pb, hb, sb = _end_state(st, res_p, res_h, res_s, n, b)
     if pa < pb:
-        return st[b, COL_H] if b < n else mach.res_h[b - n]
-    return st[a, COL_H] if a < n else mach.res_h[a - n]
+        return hb
+    return ha
 
 
 @njit(cache=True)
@@ -257,18 +270,26 @@ def rhs_part(tab, mach, theta, y, f, st, flows, nodes, only, film_only):
             if only < 0 or i == only:
                 for c in range(NC_N):
                     nodes[i, c] = np.nan  # new chamber states: their cached flow parts are stale
-    om = mach.omega
+    # the arrays out of the tuples once per call: a tuple read inside the loops below is a reference-count
+    # increment/decrement pair per path and chamber (more than half of a Wankel right-hand side)
+    om, cycle = mach.omega, mach.cycle
+    CA, path_a, path_b = mach.CA, mach.path_a, mach.path_b
+    res_p, res_h, res_s = mach.res_p, mach.res_h, mach.res_s
+    heat_model, heat_par = mach.heat_model, mach.heat_par
+    ps_blk, ps_bnd, ps_F, sp_F = tab.ps_blk, tab.ps_bnd, tab.ps_F, tab.sp_F
+    ps_lpmax, sp_x0, sp_dx = tab.ps_lpmax, tab.sp_x0, tab.sp_dx
     for i in range(f.shape[0]):
         f[i] = 0.0
     for j in range(k):
-        a = mach.path_a[j]
-        b = mach.path_b[j]
+        a = path_a[j]
+        b = path_b[j]
         if only < 0 or ((a == only or b == only) and not film_only):
-            md, hd = path_flow(tab, mach, j, theta, st, nodes)
+            md, hd = _path_flow(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, CA, path_a, path_b,
+                                res_p, res_h, res_s, cycle, n, j, theta, st, nodes)
             flows[j] = md
         else:
             md = flows[j]
-            hd = md * _upstream_h(mach, j, st)
+            hd = md * _upstream_h(st, res_p, res_h, res_s, n, a, b)
         if a < n:
             f[i_mass(n, a)] -= md / om
             f[i_energy(n, a)] -= hd / om
@@ -279,7 +300,7 @@ def rhs_part(tab, mach, theta, y, f, st, flows, nodes, only, film_only):
         f[i_path_enthalpy(n, k, j)] = hd / om
     for i in range(n):
         if only < 0 or i == only:
-            q, mc, hc, hf = wall_exchange(mach.heat_model[i], mach.heat_par[i], st[i, COL_P], st[i, COL_T],
+            q, mc, hc, hf = wall_exchange(heat_model[i], heat_par[i], st[i, COL_P], st[i, COL_T],
                                           st[i, COL_X], st[i, COL_H], st[i, COL_RHO], st[i, COL_V],
                                           st[i, COL_A_WALL], om, y[i_film(n, i)])
             nodes[i, NC_Q] = q
