@@ -13,37 +13,50 @@ import numpy as np
 
 
 def _unit_costs(tab, mach, y) -> dict:
-    from expander_sim.solver.kernel import new_node_cache, rhs, rhs_part
+    """Unit costs [us] inside compiled code (a call from Python costs more than a right-hand side)."""
     from expander_sim.solver.state import N_COL, n_controlled
-    from expander_sim.solver.stiff import _lu_factor
 
     n, k = mach.V.shape[0], mach.CA.shape[0]
-    st, fl, nodes = np.empty((n, N_COL)), np.empty(k), new_node_cache(mach)
-    f = np.empty(y.shape[0])
-    reps = 2000
+    reps = 4000
     thetas = np.linspace(0.0, mach.cycle, reps, endpoint=False)
-    rhs(tab, mach, 0.0, y, f, st, fl, nodes)
-    t0 = time.perf_counter()
-    for th in thetas:
-        rhs(tab, mach, th, y, f, st, fl, nodes)
-    t_rhs = (time.perf_counter() - t0) / reps
-    yt = y.copy()
-    yt[0] *= 1.0 + 1e-7
-    t0 = time.perf_counter()
-    for th in thetas:
-        rhs_part(tab, mach, th, yt, f, st, fl, nodes, 0, False)
-    t_part = (time.perf_counter() - t0) / reps
     m = n_controlled(n)
     A = np.random.default_rng(0).random((m, m)) + m * np.eye(m)
-    piv = np.zeros(m, dtype=np.int64)
-    B = A.copy()
-    _lu_factor(B, piv)
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        B[:, :] = A
-        _lu_factor(B, piv)
-    t_lu = (time.perf_counter() - t0) / reps
-    return {"rhs_us": 1e6 * t_rhs, "part_us": 1e6 * t_part, "lu_us": 1e6 * t_lu, "n_ctrl": m}
+    _time_units(tab, mach, y, thetas[:4], A, N_COL)  # compile outside the timing
+    t_rhs, t_part, t_lu = _time_units(tab, mach, y, thetas, A, N_COL)
+    return {"rhs_us": 1e6 * t_rhs / reps, "part_us": 1e6 * t_part / reps, "lu_us": 1e6 * t_lu / reps, "n_ctrl": m}
+
+
+def _time_units(tab, mach, y, thetas, A, n_col):
+    from expander_sim.solver.kernel import new_node_cache, rhs, rhs_part
+    from expander_sim.solver.stiff import _lu_factor
+    from numba import njit, objmode
+
+    @njit
+    def run(tab, mach, y, thetas, A):
+        n, k = mach.V.shape[0], mach.CA.shape[0]
+        st, fl, nodes = np.empty((n, n_col)), np.empty(k), new_node_cache(mach)
+        f = np.empty(y.shape[0])
+        yt = y.copy()
+        yt[0] *= 1.0 + 1e-7
+        B = A.copy()
+        piv = np.zeros(A.shape[0], dtype=np.int64)
+        with objmode(t0="f8"):
+            t0 = time.perf_counter()
+        for th in thetas:
+            rhs(tab, mach, th, y, f, st, fl, nodes)
+        with objmode(t1="f8"):
+            t1 = time.perf_counter()
+        for th in thetas:
+            rhs_part(tab, mach, th, yt, f, st, fl, nodes, 0, False)
+        with objmode(t2="f8"):
+            t2 = time.perf_counter()
+        for _ in range(thetas.shape[0]):
+            B[:, :] = A
+            _lu_factor(B, piv)
+        with objmode(t3="f8"):
+            t3 = time.perf_counter()
+        return t1 - t0, t2 - t1, t3 - t2
+    return run(tab, mach, y, thetas, A)
 
 
 def profile_case(case: dict, repeats: int) -> dict:
