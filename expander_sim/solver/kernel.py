@@ -140,7 +140,12 @@ NC_Q = 4        # heat flow from the wall into the gas [W]
 NC_MC = 5       # condensation rate [kg/s]
 NC_HC = 6       # specific enthalpy of the condensing mass [J/kg]
 NC_HF = 7       # specific enthalpy of the film [J/kg]
-NC_N = 8
+# A node often feeds two paths into the same node (a port and a leakage gap beside it, both into the exhaust
+# reservoir; a supply valve and its seat leakage): the same unchoked flux twice. Kept for the last back
+# pressure met (NaN never equals it).
+NC_PBACK = 8    # back pressure of the last unchoked flux [Pa]
+NC_GBACK = 9    # that mass flux [kg/m2/s]
+NC_N = 10
 
 
 @njit(cache=True)
@@ -228,10 +233,15 @@ def _node_flux(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, nodes, up, p0
         if g == g:
             return g
     else:
+        if nodes[up, NC_PBACK] == p_back:
+            return nodes[up, NC_GBACK]
         pt = p_back
     g = throat_flux_arrays(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, hu, pt, s0)
     if choked:
         nodes[up, NC_CHOKED] = g
+    else:
+        nodes[up, NC_PBACK] = p_back
+        nodes[up, NC_GBACK] = g
     return g
 
 
