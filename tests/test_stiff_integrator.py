@@ -1,7 +1,8 @@
-"""The stiff integrator's W-method (ROS34PW2 in the transformed form of solver.stiff) against analytic
-solutions: order 3 with the exact Jacobian and with a wrong one (what lets the kernel keep a Jacobian over
-several steps), an embedded estimate of order 2, stability on a very stiff mode, and a linear invariant kept
-to round-off whatever the matrix, as long as the invariant is in its left null space."""
+"""The stiff integrator's Rosenbrock method (Kaps-Rentrop 4(3) with Shampine's parameters, in the transformed
+form of solver.stiff) against analytic solutions: order 4 with the Jacobian of the step's start, an embedded
+estimate of order 3, stability on a very stiff mode, a linear invariant kept to round-off with a matrix formed
+at another state; and why the kernel forms the Jacobian at every step: with an outdated one the order drops
+(it is not a W-method)."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,17 +11,17 @@ from expander_sim.solver import stiff as S
 
 
 def _step(f, ft, W, t, y, h):
-    """One step as integrate_cycle_stiff takes it (same coefficient names and stage order); ``W`` is the
-    matrix the stages solve with (the Jacobian, exact or not), ``ft`` the time derivative used."""
-    M = np.eye(len(y)) / (S._GAM * h) - W
-    u1 = np.linalg.solve(M, f(t, y) + h * S._G1X * ft)
-    u2 = np.linalg.solve(M, f(t + S._A2X * h, y + S._A21 * u1) + h * S._G2X * ft + S._C21 * u1 / h)
-    u3 = np.linalg.solve(M, f(t + S._A3X * h, y + S._A31 * u1 + S._A32 * u2) + h * S._G3X * ft
-                         + (S._C31 * u1 + S._C32 * u2) / h)
-    u4 = np.linalg.solve(M, f(t + S._A4X * h, y + S._A41 * u1 + S._A42 * u2 + S._A43 * u3) + h * S._G4X * ft
-                         + (S._C41 * u1 + S._C42 * u2 + S._C43 * u3) / h)
-    y_new = y + S._M1 * u1 + S._M2 * u2 + S._M3 * u3 + S._M4 * u4
-    err = S._E1 * u1 + S._E2 * u2 + S._E3 * u3 + S._E4 * u4
+    """One step as integrate_cycle_stiff takes it (same coefficient names and stage order; its fourth stage
+    reuses the third's right-hand side); ``W`` is the matrix the stages solve with, ``ft`` the time
+    derivative."""
+    M = np.eye(len(y)) / (S._KR_GAM * h) - W
+    k1 = np.linalg.solve(M, f(t, y) + h * S._KR_C1X * ft)
+    k2 = np.linalg.solve(M, f(t + S._KR_A2X * h, y + S._KR_A21 * k1) + h * S._KR_C2X * ft + S._KR_C21 * k1 / h)
+    f3 = f(t + S._KR_A3X * h, y + S._KR_A31 * k1 + S._KR_A32 * k2)
+    k3 = np.linalg.solve(M, f3 + h * S._KR_C3X * ft + (S._KR_C31 * k1 + S._KR_C32 * k2) / h)
+    k4 = np.linalg.solve(M, f3 + h * S._KR_C4X * ft + (S._KR_C41 * k1 + S._KR_C42 * k2 + S._KR_C43 * k3) / h)
+    y_new = y + S._KR_B1 * k1 + S._KR_B2 * k2 + S._KR_B3 * k3 + S._KR_B4 * k4
+    err = S._KR_E1 * k1 + S._KR_E2 * k2 + S._KR_E3 * k3 + S._KR_E4 * k4
     return y_new, err
 
 
@@ -60,34 +61,31 @@ def _orders(A, W, ft_scale=1.0, hs=(0.1, 0.05, 0.025, 0.0125)):
     return [np.log2(e[i] / e[i + 1]) for i in range(len(e) - 1)]
 
 
-def test_order_three_with_the_exact_jacobian():
-    for lam in (10.0, 1e4):
-        A = _matrix(lam)
-        orders = _orders(A, A)
-        assert orders[-1] > 2.7, (lam, orders)
+def test_order_four_with_the_jacobian():
+    A = _matrix(10.0)
+    orders = _orders(A, A)
+    assert orders[-1] > 3.6, orders
 
 
-def test_order_three_with_a_wrong_jacobian():
-    """The W-method property: a matrix off by 30 % (held for the whole run, as an outdated Jacobian is)
-    keeps order 3 where h lam is moderate. With a stiff mode the matrix must be near the Jacobian there:
-    the kernel refreshes it when a step fails."""
+def test_converges_on_a_very_stiff_mode():
+    """h lam from 1e2 to 1e3: the known order reduction of a Rosenbrock method that is not stiffly accurate
+    (its error is then that of a second-order method on the forced stiff mode), but it converges."""
+    A = _matrix(1e4)
+    orders = _orders(A, A)
+    assert min(orders) > 1.7, orders
+
+
+def test_order_drops_with_an_outdated_jacobian():
+    """Not a W-method: with a matrix off by 30 % (an outdated Jacobian) the order falls well below 4, which
+    is why integrate_cycle_stiff forms the Jacobian at every step's start."""
     A = _matrix(10.0)
     W = A * 1.3 + np.array([[0.0, 0.1], [0.2, 0.0]])
     orders = _orders(A, W)
-    assert orders[-1] > 2.7, orders
-    assert min(orders) > 2.4, orders
+    assert orders[-1] < 3.0, orders
 
 
-def test_order_three_with_a_wrong_time_derivative():
-    """The time derivative, kept with the Jacobian, may be outdated too (the W-method applied to the
-    autonomous form, whose matrix carries it as a column), even with a very stiff mode."""
-    A = _matrix(1e4)
-    orders = _orders(A, A, ft_scale=0.7)
-    assert min(orders) > 2.7, orders
-
-
-def test_embedded_estimate_is_second_order():
-    """Local error of the embedded solution ~ h^3 on a non-stiff problem (y' = -y + sin t)."""
+def test_embedded_estimate_is_third_order():
+    """Local error of the embedded solution ~ h^4 on a non-stiff problem (y' = -y + sin t)."""
     def f(t, y):
         return -y + np.sin(t)
     est = []
@@ -95,11 +93,11 @@ def test_embedded_estimate_is_second_order():
         _, err = _step(f, np.array([np.cos(0.3)]), np.array([[-1.0]]), 0.3, np.array([1.0]), h)
         est.append(abs(err[0]))
     slopes = [np.log2(est[i] / est[i + 1]) for i in range(2)]
-    assert all(2.7 < s < 3.3 for s in slopes), slopes
+    assert all(3.6 < s < 4.4 for s in slopes), slopes
 
 
 def test_stable_far_beyond_the_explicit_limit():
-    """h lam = 1e3: the stiff mode is damped (L-stability), the result within its O(h^3) error of the
+    """h lam = 1e3: the stiff mode is damped (A-stability), the result within its O(h^4) error of the
     analytic solution; an explicit method would blow up at h lam > ~3."""
     A = _matrix(1e4)
     err = _global_error(A, 0.1, A)

@@ -16,7 +16,7 @@ chamber-state rows are laid out in :mod:`expander_sim.solver.state`; this module
 through its names.
 
 The integrators over one machine cycle are in :mod:`.explicit` (Dormand-Prince 5(4)) and :mod:`.stiff`
-(the W-method ROS34PW2), sharing the step control of :mod:`.steps`.
+(Kaps-Rentrop 4(3)), sharing the step control of :mod:`.steps`.
 """
 from __future__ import annotations
 
