@@ -44,6 +44,7 @@ print(" ".join(names))
 
 
 @pytest.mark.slow
+@pytest.mark.coldstart
 def test_stiff_kernel_compiles_no_right_hand_side_once_they_are_cached(tmp_path):
     # the precompiled signatures must be the ones the stiff kernel calls, else it compiles them again
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
@@ -77,6 +78,7 @@ def test_brentq_is_scipys_float_for_float():
 
 
 @pytest.mark.slow
+@pytest.mark.coldstart
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="the background compile needs a second core")
 def test_cold_sweep_compiles_each_kernel_once_and_says_so(tmp_path):
     env = {**os.environ, "EXPSIM_CACHE": str(tmp_path / "tables"), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}

@@ -46,6 +46,9 @@ def simulate_state(row: dict, spec=None, params: dict | None = None, settings: S
                    start: RunState | None = None) -> tuple[Result, RunState]:
     """:func:`simulate` from ``start`` (a nearby run's end state, or the cold start), with its end state."""
     kw = series_conditions(row["machine"], row["inlet"], row["fluid"], row["p_supply_bar"])
+    if row.get("T_wall_hold_K") is not None:  # a wall solved elsewhere, held here (intervals.py's steps)
+        kw = {k: v for k, v in kw.items() if k not in ("wall", "T_ambient")}
+        kw["T_wall"] = row["T_wall_hold_K"]
     if p_supply_bar is not None:
         kw["p_supply"] = p_supply_bar * 1e5
     if spec is not None:

@@ -264,25 +264,35 @@ def run_predictions(rows: list[dict], specs: Callable, executor=None, progress: 
     step and pressure-end run, each started from its point's converged base state (``warm``; a few cycles
     instead of a cold solve, the same cyclic steady state within the convergence tolerances, so the
     sensitivities within the finite-difference noise: tests/test_intervals_warm.py), the longest points'
-    runs first so that no worker idles at the end. ``warm=False``: every run cold-started."""
+    runs first so that no worker idles at the end. ``warm=False``: every run cold-started. A parameter step
+    of a point whose wall is solved runs at that point's solved wall temperature (held, not solved again)."""
     settings = settings or uncertainty.load_settings()
     tasks, slots, points = plan_tasks(rows, specs, settings)
-    if not warm:
-        figs = simulate_tasks(tasks, specs, executor, progress, catch=True)
-    else:
-        n = len(tasks)
-        base = [j for j, s in enumerate(slots) if s[1] == "base"]
-        figs = [None] * n
-        for j, fig in zip(base, simulate_tasks([tasks[j] for j in base], specs, executor,
-                                               progress and (lambda i, _n, r: progress(i, n, r)), catch=True,
-                                               keep_state=True)):
-            figs[j] = fig
-        start = {slots[j][0]: (figs[j].pop("state", None), figs[j].pop("wall_time_s", 0.0)) for j in base}
-        rest = sorted((j for j, s in enumerate(slots) if s[1] != "base"), key=lambda j: -start[slots[j][0]][1])
-        for j, fig in zip(rest, simulate_tasks([(*tasks[j], start[slots[j][0]][0]) for j in rest], specs, executor,
-                                               progress and (lambda i, _n, r: progress(len(base) + i, n, r)),
-                                               catch=True)):
-            figs[j] = fig
+    n = len(tasks)
+    base = [j for j, s in enumerate(slots) if s[1] == "base"]
+    figs = [None] * n
+    for j, fig in zip(base, simulate_tasks([tasks[j] for j in base], specs, executor,
+                                           progress and (lambda i, _n, r: progress(i, n, r)), catch=True,
+                                           keep_state=True)):
+        figs[j] = fig
+    start = {slots[j][0]: (figs[j].pop("state", None), figs[j].pop("wall_time_s", 0.0)) for j in base}
+    wall = {slots[j][0]: figs[j].get("T_wall_K") for j in base}
+    rest = sorted((j for j, s in enumerate(slots) if s[1] != "base"), key=lambda j: -start[slots[j][0]][1])
+
+    def step_task(j: int) -> tuple:
+        k, which, _i = slots[j]
+        r, params, p_bar = tasks[j]
+        if which == "param" and wall[k] is not None:
+            # a parameter step at the base's solved wall temperature: the step's own wall balance would close
+            # anywhere inside its closure band (wall_balance.TOL_W, REL_TOL), whose effect on a 3 % step's
+            # response is of the step's own size; the gradient is the one at the point's wall temperature
+            r = {**r, "T_wall_hold_K": wall[k]}
+        return (r, params, p_bar, start[k][0]) if warm else (r, params, p_bar)
+
+    for j, fig in zip(rest, simulate_tasks([step_task(j) for j in rest], specs, executor,
+                                           progress and (lambda i, _n, r: progress(len(base) + i, n, r)),
+                                           catch=True)):
+        figs[j] = fig
     for (k, which, i), fig in zip(slots, figs):
         pr = points[k]
         if which == "param":
