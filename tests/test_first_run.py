@@ -93,3 +93,22 @@ def test_cold_sweep_compiles_each_kernel_once_and_says_so(tmp_path):
     assert err.count("compiling the stiff cycle kernel") == 1
     assert "compiling the cycle kernel (" not in err
     assert len(p.stdout.strip().splitlines()) == 3  # header and both points
+
+
+def test_finishing_a_background_compile_that_is_still_running_waits_once(monkeypatch, capsys):
+    # a fresh install's sweep: the stiff kernel compiled here before the background's explicit kernel was cached,
+    # so the parent waits for the background, then ends it: its output pipe must be read once, not twice
+    # (the README's first command failed so: "I/O operation on closed file")
+    from expander_sim.solver import first_run
+
+    bg = first_run._Background.__new__(first_run._Background)
+    bg.proc = subprocess.Popen([sys.executable, "-c", "print('rhs'); print('explicit')"], stdout=subprocess.PIPE,
+                               stdin=subprocess.DEVNULL, text=True)
+    bg.kernels, bg.done = ("rhs", "explicit"), set()
+    monkeypatch.setattr(first_run, "_background", bg)
+    monkeypatch.setattr(first_run, "_compile_stiff_here", lambda: None)
+    monkeypatch.setattr(first_run, "needs_compile", lambda dispatcher: dispatcher is first_run.integrate_cycle)
+    first_run._finish_background()
+    assert first_run._background is None and bg.proc.returncode == 0
+    assert "waiting for the background compile" in capsys.readouterr().err
+    bg.wait()  # again: no error

@@ -51,7 +51,9 @@ class _Background:
             self.done.add(line.strip())
 
     def wait(self) -> None:
-        self.proc.communicate()
+        """Until the process has ended (any number of calls: its output pipe is read and closed once)."""
+        if self.proc.stdout is not None and not self.proc.stdout.closed:
+            self.proc.communicate()
         self.proc.wait()
 
 
@@ -99,7 +101,8 @@ def _finish_background() -> None:
             _background.wait()
             print(f"expsim: cycle kernel ready after {time.perf_counter() - t0:.0f} s more", file=sys.stderr,
                   flush=True)
-        _background.wait()
+        else:
+            _background.wait()
         _background = None
 
 
