@@ -27,7 +27,7 @@ from ..executor import Executor
 from ..machine import load_machine
 from . import data
 from . import sqa_line
-from .compare import simulate, sqa_line_figures, with_line, worker_spec
+from .compare import run_figures, simulate, with_line, worker_spec
 
 TORQUE_FLOOR_NM = 0.1  # transducer lower limit (thesis Table 3-1: 0.1 N m to 20 N m)
 ROBUST_SCALE = 0.05    # soft-L1 loss scale: the +-5 % gate
@@ -151,10 +151,9 @@ def _evaluate(args) -> dict | None:
         res = simulate(row, spec=worker_spec(machine), params=params, calibrated=False)
     except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
         return None
-    x, k = sqa_line_figures(res)
-    return {"torque": res.torque_indicated_Nm, "torque_brake": res.torque_brake_Nm,
-            "mass_flow": res.mass_flow_kg_s, "exhaust_quality": with_line(x, k, sqa_line.calibrated_ua()),
-            "exhaust_quality_machine": x, "sqa_dx_per_ua": k}
+    fig = run_figures(res)  # the SQA's reading, the machine's own dryness and the line's k, as validate has them
+    return {"torque": res.torque_indicated_Nm, "torque_brake": res.torque_brake_Nm, "mass_flow": res.mass_flow_kg_s,
+            **{q: fig[q] for q in ("exhaust_quality", "exhaust_quality_machine", "sqa_dx_per_ua")}}
 
 
 def condition_key(r: dict) -> tuple:
