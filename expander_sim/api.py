@@ -6,6 +6,7 @@ steady state, :mod:`expander_sim.losses.friction` the friction torque, :mod:`exp
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 from dataclasses import dataclass, replace
 from typing import Callable, Iterable, Iterator
@@ -17,6 +18,7 @@ from .errors import InputError, SolverError
 from .fluids import get_fluid
 from .losses.friction import friction_torque
 from .losses.wall_balance import balance_wall
+from .machine import MachineSpec, load_machine
 from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
 from .solver.first_run import start_background_compile
@@ -174,6 +176,28 @@ def _prepare_pool(kws: list[dict]) -> None:
         pass  # that point's worker reports it, as without this warm-up
 
 
+def _with_loaded_machines(kws: list[dict]) -> list[dict]:
+    """``kws`` with each machine named by a string loaded once, here, for every point (parsing and checking
+    a machine file costs 5-10 ms, and a local pool's points would otherwise each do it again). A name that
+    does not load is left as it is: its points report it, as before. Not for a dask cluster, whose workers
+    read the data files of their own installation."""
+    specs: dict[str, MachineSpec | None] = {}
+    out = []
+    for kw in kws:
+        g = kw.get("geometry")
+        if isinstance(g, (str, os.PathLike)):
+            key = os.fspath(g)
+            if key not in specs:
+                try:
+                    specs[key] = load_machine(key)
+                except InputError:
+                    specs[key] = None
+            if specs[key] is not None:
+                kw = {**kw, "geometry": specs[key]}
+        out.append(kw)
+    return out
+
+
 #: run_case keywords that are not assemble's
 _RUN_ONLY = ("traces", "settings", "progress", "T_ambient", "start")
 
@@ -196,6 +220,7 @@ def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None 
 
     kws = [{**common, **c} for c in cases]
     if scheduler is None and kws:
+        kws = _with_loaded_machines(kws)
         _prepare_pool(kws)
     with Executor(jobs=jobs, scheduler=scheduler) as ex:
         for r in ex.imap(_sweep_point, kws, on_done=progress):

@@ -91,9 +91,9 @@ def _worker_init() -> None:
 
 
 def _start_context():
-    # fork (Linux): a worker starts with the caller's modules already imported (0.4 s saved per worker);
-    # the kernels are loaded from the Numba disk cache on each worker's first call either way. Elsewhere
-    # fork is unsafe (macOS system libraries) or absent: spawn.
+    # fork (Linux): a worker starts with the caller's modules already imported (0.4 s saved per worker)
+    # and its cycle kernels loaded (first_run.load_cycle_kernels); a spawned one loads them from the Numba
+    # disk cache on its first call. Elsewhere fork is unsafe (macOS system libraries) or absent: spawn.
     return multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
 
 
@@ -168,11 +168,13 @@ class Executor:
             yield from self._dask_completed(fn, args)
             return
         if self._pool is None:
-            from .solver.first_run import prepare
+            from .solver.first_run import load_cycle_kernels, prepare
 
             prepare()  # the cycle kernels compiled once, here, not by every worker at the same time
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_context(),
-                                             initializer=_worker_init)
+            ctx = _start_context()
+            if ctx.get_start_method() == "fork":
+                load_cycle_kernels()  # and loaded once, here: the forked workers start with them
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx, initializer=_worker_init)
         futs: dict[Future, int] = {self._pool.submit(_call, fn, a): i for i, a in enumerate(args)}
         try:
             pending = set(futs)

@@ -74,13 +74,18 @@ def load(path: Path) -> FluidTable | None:
 
 
 def save(path: Path, tab: FluidTable) -> None:
-    """Write ``tab`` atomically (temp file in the same directory + os.replace), so that concurrent
-    processes never see a half-written cache file."""
+    """Write ``tab`` atomically (:func:`save_arrays`)."""
+    save_arrays(path, **tab._asdict())
+
+
+def save_arrays(path: Path, **arrays) -> None:
+    """Write an .npz of ``arrays`` atomically (temp file in the same directory + os.replace), so that
+    concurrent processes never see a half-written cache file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, **tab._asdict())
+            np.savez(f, **arrays)
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -28,6 +28,7 @@ minus the constant area between chord and flank.
 """
 from __future__ import annotations
 
+import hashlib
 from functools import lru_cache
 
 import numpy as np
@@ -111,11 +112,37 @@ def _beta_of_polar(psi: float, e: float, R: float) -> float:
     return float(np.interp(target, ang, b))
 
 
+#: bump when :func:`_envelope` changes: flank profiles cached on disk by an older one are then ignored
+FLANK_FORMAT = 1
+
+
 @lru_cache(maxsize=32)
 def flank_profile(e: float, R: float, n_phi: int = 1201, n_theta: int = 241):
     """Numerical inner envelope of the housing in the rotor frame over one flank (rotor-frame polar
     angle 0..120 deg between two apexes): returns (phi [rad], r [m]). Used for the flank arc length
-    (side-seal length, wall area) and to check Eq. 4.1."""
+    (side-seal length, wall area) and to check Eq. 4.1.
+
+    About 0.25 s of numpy per machine size, on the way of every command's first Wankel sample: kept in the
+    cache directory (next to the property tables), the very arrays computed, keyed on the exact inputs."""
+    from ..fluids.cache import cache_dir, save_arrays
+
+    key = f"{FLANK_FORMAT}:{float(e).hex()}:{float(R).hex()}:{int(n_phi)}:{int(n_theta)}"
+    path = cache_dir() / f"wankel-flank-{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["key"]) == key:
+                return z["phi"], z["r"]
+    except (OSError, KeyError, ValueError, EOFError):
+        pass
+    phis, rmin = _envelope(e, R, n_phi, n_theta)
+    try:
+        save_arrays(path, key=np.array(key), phi=phis, r=rmin)
+    except OSError:
+        pass  # an unwritable cache directory: computed again next time
+    return phis, rmin
+
+
+def _envelope(e: float, R: float, n_phi: int, n_theta: int):
     beta = np.linspace(0, 2 * np.pi, 4001)
     hx, hy = housing_xy(beta, e, R)
     phis = np.linspace(0.0, 2 * np.pi / 3, n_phi)

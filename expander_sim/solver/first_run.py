@@ -124,6 +124,16 @@ def prepare() -> None:
                 compile_kernel(name)
 
 
+def load_cycle_kernels() -> None:
+    """Both cycle kernels into this process's memory from the disk cache (after :func:`prepare`): a pool
+    forked after it starts with them, instead of each worker loading the same two (0.2-0.4 s each) on
+    its first point."""
+    from .precompile import compile_kernel
+
+    for name in ("explicit", "stiff"):
+        compile_kernel(name)
+
+
 @contextmanager
 def _notice(what: str, estimate_s: float) -> Iterator[None]:
     print(f"expsim: compiling {what} (first run after install only, about {estimate_s:.0f} s; "
