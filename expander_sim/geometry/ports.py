@@ -5,6 +5,8 @@ PDSim-compatible ``cosine_window`` with ``phase="absolute"``, see there). Angles
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from .slider_crank import piston_position
@@ -32,6 +34,13 @@ def wall_port_open_angle(stroke: float, rod: float, port_height: float) -> float
 
     Solves x(theta) = S - h on 0..pi by bisection (x is monotonic there). The port closes at 2 pi - this.
     """
+    return _wall_port_open_angle(float(stroke), float(rod), float(port_height))
+
+
+@lru_cache(maxsize=64)
+def _wall_port_open_angle(stroke: float, rod: float, port_height: float) -> float:
+    # 80 bisection steps of numpy scalars (~1 ms), asked with the same three numbers by every sampled
+    # operating point of a machine: cached
     target = stroke - port_height
     lo, hi = 0.0, np.pi
     for _ in range(80):

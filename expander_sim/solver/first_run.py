@@ -67,7 +67,7 @@ def _cold() -> bool:
 def start_background_compile() -> None:
     """Start the second process if a cycle kernel is not cached and there is a second core."""
     global _background
-    if _background is not None or (os.cpu_count() or 1) < 2 or not _cold():
+    if _background is not None or not _cold() or (os.cpu_count() or 1) < 2:  # cheapest first: every run asks
         return
     kernels = tuple(k for k, d in (("rhs", rhs), ("explicit", integrate_cycle)) if needs_compile(d))
     if not kernels:

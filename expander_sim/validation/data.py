@@ -13,6 +13,7 @@ The data directory is ``$EXPSIM_VALIDATION_DATA`` if set, else ``<repo>/validati
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from pathlib import Path
@@ -92,9 +93,26 @@ def header_comments(name: str) -> list[str]:
     return out
 
 
+#: path -> (the file's bytes, its typed rows): a validation run reads its series' conditions from
+#: operating_conditions.csv, and parsing it again for each of the ~600 runs cost 2-3 ms each
+_PARSED: dict[Path, tuple[bytes, list[dict]]] = {}
+
+
 def read_csv(name: str) -> list[dict]:
-    """All rows of a file (a key of ``FILES`` or a file name/path), typed."""
-    with open(_path(name), newline="", encoding="utf-8") as fh:
+    """All rows of a file (a key of ``FILES`` or a file name/path), typed: new dicts on every call, parsed
+    again whenever the file's contents differ from the last parse."""
+    path = _path(name)
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    hit = _PARSED.get(path)
+    if hit is None or hit[0] != raw:
+        hit = (raw, _parse_csv(name, raw))
+        _PARSED[path] = hit
+    return [dict(r) for r in hit[1]]
+
+
+def _parse_csv(name: str, raw: bytes) -> list[dict]:
+    with io.StringIO(raw.decode("utf-8"), newline="") as fh:
         lines = [ln for ln in fh if not ln.startswith("#") and ln.strip()]
     reader = csv.DictReader(lines)
     rows = []
