@@ -112,3 +112,27 @@ def test_finishing_a_background_compile_that_is_still_running_waits_once(monkeyp
     assert first_run._background is None and bg.proc.returncode == 0
     assert "waiting for the background compile" in capsys.readouterr().err
     bg.wait()  # again: no error
+
+
+def test_the_background_compile_imports_this_very_package(monkeypatch, tmp_path):
+    # run from a directory holding another copy of the package (a source checkout, expsim installed elsewhere),
+    # ``python -m`` imported that copy first: its kernels were cached under its own source paths (Numba keys
+    # its cache on them), so the caller found nothing cached and every sweep worker compiled the explicit
+    # kernel again
+    import expander_sim
+    from pathlib import Path
+
+    from expander_sim.solver import first_run
+
+    (tmp_path / "expander_sim").mkdir()
+    (tmp_path / "expander_sim" / "__init__.py").write_text("")
+    monkeypatch.chdir(tmp_path)
+    popen = subprocess.Popen
+
+    def report_the_import(argv, **kw):  # the background's start, with its argv swapped for a report of the import
+        return popen([sys.executable, "-c", "import expander_sim; print(expander_sim.__file__)"], **kw)
+
+    monkeypatch.setattr(first_run.subprocess, "Popen", report_the_import)
+    bg = first_run._Background(("rhs",))
+    out, _ = bg.proc.communicate(timeout=60)
+    assert Path(out.strip()).resolve() == Path(expander_sim.__file__).resolve()

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Iterator
 
 from .. import fluids
@@ -22,6 +23,9 @@ from ..fluids.cache import needs_compile
 from .explicit import integrate_cycle
 from .kernel import rhs
 from .stiff import integrate_cycle_stiff
+
+#: the directory holding this ``expander_sim`` package
+_PACKAGE_PARENT = str(Path(__file__).resolve().parents[2])
 
 #: compile time of the right-hand side plus the explicit cycle kernel, in one process, on this project's
 #: reference 2-core machine [s]
@@ -34,9 +38,15 @@ class _Background:
     """The second process of :mod:`.precompile`: it prints each kernel's name once that kernel is cached."""
 
     def __init__(self, kernels: tuple[str, ...]):
+        # ``-m`` puts the working directory first on the child's sys.path: run from the directory this
+        # package was imported from, so that the child compiles this very copy (Numba keys its cache on the
+        # source file's path). From a source checkout with expsim installed elsewhere, the child compiled
+        # the checkout's copy, the caller still had nothing cached, and every sweep worker compiled the
+        # explicit kernel again.
         self.proc = subprocess.Popen([sys.executable, "-m", "expander_sim.solver.precompile", *kernels],
                                      stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, text=True)
+                                     stderr=subprocess.DEVNULL, text=True, cwd=_PACKAGE_PARENT,
+                                     env=_child_env())
         self.kernels = kernels
         self.done: set[str] = set()
 
@@ -55,6 +65,14 @@ class _Background:
         if self.proc.stdout is not None and not self.proc.stdout.closed:
             self.proc.communicate()
         self.proc.wait()
+
+
+def _child_env() -> dict:
+    """This process's environment, its Numba cache directory made absolute (the child runs elsewhere)."""
+    env = dict(os.environ)
+    if env.get("NUMBA_CACHE_DIR"):
+        env["NUMBA_CACHE_DIR"] = os.path.abspath(env["NUMBA_CACHE_DIR"])
+    return env
 
 
 _background: _Background | None = None
