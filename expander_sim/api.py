@@ -190,7 +190,7 @@ def _with_loaded_machines(kws: list[dict]) -> list[dict]:
             if key not in specs:
                 try:
                     specs[key] = load_machine(key)
-                except InputError:
+                except Exception:  # noqa: BLE001 - its points raise it again, where they did before
                     specs[key] = None
             if specs[key] is not None:
                 kw = {**kw, "geometry": specs[key]}
