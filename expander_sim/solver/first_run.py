@@ -15,6 +15,7 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Iterator
 
 from .. import fluids
@@ -22,6 +23,9 @@ from ..fluids.cache import needs_compile
 from .explicit import integrate_cycle
 from .kernel import rhs
 from .stiff import integrate_cycle_stiff
+
+#: the directory holding this ``expander_sim`` package
+_PACKAGE_PARENT = str(Path(__file__).resolve().parents[2])
 
 #: compile time of the right-hand side plus the explicit cycle kernel, in one process, on this project's
 #: reference 2-core machine [s]
@@ -34,9 +38,15 @@ class _Background:
     """The second process of :mod:`.precompile`: it prints each kernel's name once that kernel is cached."""
 
     def __init__(self, kernels: tuple[str, ...]):
+        # ``-m`` puts the working directory first on the child's sys.path: run from the directory this
+        # package was imported from, so that the child compiles this very copy (Numba keys its cache on the
+        # source file's path). From a source checkout with expsim installed elsewhere, the child compiled
+        # the checkout's copy, the caller still had nothing cached, and every sweep worker compiled the
+        # explicit kernel again.
         self.proc = subprocess.Popen([sys.executable, "-m", "expander_sim.solver.precompile", *kernels],
                                      stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                     stderr=subprocess.DEVNULL, text=True)
+                                     stderr=subprocess.DEVNULL, text=True, cwd=_PACKAGE_PARENT,
+                                     env=_child_env())
         self.kernels = kernels
         self.done: set[str] = set()
 
@@ -57,6 +67,14 @@ class _Background:
         self.proc.wait()
 
 
+def _child_env() -> dict:
+    """This process's environment, its Numba cache directory made absolute (the child runs elsewhere)."""
+    env = dict(os.environ)
+    if env.get("NUMBA_CACHE_DIR"):
+        env["NUMBA_CACHE_DIR"] = os.path.abspath(env["NUMBA_CACHE_DIR"])
+    return env
+
+
 _background: _Background | None = None
 
 
@@ -67,7 +85,7 @@ def _cold() -> bool:
 def start_background_compile() -> None:
     """Start the second process if a cycle kernel is not cached and there is a second core."""
     global _background
-    if _background is not None or (os.cpu_count() or 1) < 2 or not _cold():
+    if _background is not None or not _cold() or (os.cpu_count() or 1) < 2:  # cheapest first: every run asks
         return
     kernels = tuple(k for k, d in (("rhs", rhs), ("explicit", integrate_cycle)) if needs_compile(d))
     if not kernels:
@@ -122,6 +140,16 @@ def prepare() -> None:
         if needs_compile(disp):
             with _notice(what, COMPILE_ESTIMATE_S):
                 compile_kernel(name)
+
+
+def load_cycle_kernels() -> None:
+    """Both cycle kernels into this process's memory from the disk cache (after :func:`prepare`): a pool
+    forked after it starts with them, instead of each worker loading the same two (0.2-0.4 s each) on
+    its first point."""
+    from .precompile import compile_kernel
+
+    for name in ("explicit", "stiff"):
+        compile_kernel(name)
 
 
 @contextmanager
