@@ -47,6 +47,10 @@ CORE_NUMBERS = ["torque_indicated_Nm", "torque_brake_Nm", "torque_friction_Nm", 
                 "mass_flow_kg_s", "mass_per_cycle_kg", "mass_balance_rel", "energy_balance_rel",
                 "h_exhaust_J_kg", "heat_to_wall_J", "T_supply_K", "p_supply_Pa", "p_exhaust_Pa"]
 _MSG = re.compile(r"^expsim: error: (?:argument --([\w-]+)|([\w -]+?): )")
+# the first-run notices a run prints before its answer while it builds a property table or compiles a kernel
+# (issue 12: say what is being done and how long it takes); not part of the answer, whatever the exit code
+_NOTICE = re.compile(r"^expsim: (building the |built the |compiling |compiled |waiting for the background compile|"
+                     r"cycle kernel ready )")
 
 
 def _fmt(v: float) -> str:
@@ -308,6 +312,11 @@ def check_record(r: dict) -> str | None:
     return None
 
 
+def _answer_lines(err: str) -> list[str]:
+    """The stderr lines of a run without its first-run notices (:data:`_NOTICE`)."""
+    return [ln for ln in err.strip().splitlines() if not _NOTICE.match(ln)]
+
+
 def check_cli(case: dict[str, str], result, hostile: str | None = None) -> str | None:
     """None if the CLI result satisfies the property, else the failure class (one line)."""
     if result == "timeout":
@@ -326,13 +335,13 @@ def check_cli(case: dict[str, str], result, hostile: str | None = None) -> str |
         bad = check_record(r)
         if bad:
             return f"exit 0 with {bad}"
-        warnings = [ln for ln in err.strip().splitlines()]
+        warnings = _answer_lines(err)
         if any(not ln.startswith("expsim: warning: ") for ln in warnings):
             return "exit 0 with stderr other than 'expsim: warning:' lines"
         if (not r["converged"]) != any(ln.startswith("expsim: warning: not converged: ") for ln in warnings):
             return "exit 0: the not-converged warning does not match converged"
         return None
-    lines = err.strip().splitlines()
+    lines = _answer_lines(err)
     if rc == 2:
         if len(lines) != 1:
             return f"exit 2 with {len(lines)} stderr lines"

@@ -365,3 +365,17 @@ def test_api_losses_of_the_wrong_type_is_an_input_error(losses):
     finally:
         box.close()
     assert kind == "input"
+
+
+def test_first_run_notices_are_not_part_of_the_answer():
+    """A fresh cache's table build and kernel compile notices (issue 12) precede the answer on stderr; the
+    property is judged on the rest (the full fuzz found them in front of one-line errors for rare fluids)."""
+    case = {"geometry": "pdsim_piston", "fluid": "MD4M", "p": "2390kPa"}
+    err_line = ("expsim: error: p: '23.9bar' is not allowed; expected 0.2 to 5.2 bar for MD4M (the range of its "
+                "property table)\n")
+    notices = ("expsim: building the MD4M property table from CoolProp (once per fluid and ranges, about 3 s; "
+               "cached in /tmp/x)...\nexpsim: built the MD4M property table in 3 s\n")
+    assert F.check_cli(case, (2, "", notices + err_line, None)) is None
+    assert F.check_cli(case, (2, "", "expsim: something else\n" + err_line, None)) == "exit 2 with 2 stderr lines"
+    solver = "expsim: solver error: chamber state left the fluid property table\n"
+    assert F.check_cli(case, (3, "", "expsim: compiled the stiff cycle kernel in 61 s\n" + solver, None)) is None
