@@ -25,6 +25,9 @@ from typing import Any, Callable, Iterator, Sequence
 
 from .errors import InputError
 
+# how long to wait for a dask scheduler to answer before the address is reported as wrong
+CONNECT_TIMEOUT_S = 10.0
+
 
 def available_cores() -> int:
     """Cores this process may run on (the affinity mask where the OS has one)."""
@@ -194,7 +197,7 @@ class Executor:
                              "pip install 'expander_sim[cluster]'") from None
         if self._client is None:
             try:
-                self._client = Client(self.scheduler, timeout="10s")
+                self._client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
             except (OSError, TimeoutError) as e:
                 raise InputError("scheduler", self.scheduler,
                                  f"the address of a running dask scheduler ({e})") from None

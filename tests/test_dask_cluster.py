@@ -54,7 +54,9 @@ def test_sweep_through_a_local_cluster_matches_one_process(cluster, tmp_path, ca
 
 
 @pytest.mark.slow  # an end-to-end run (real processes or a full study)
-def test_an_unreachable_scheduler_is_an_input_error(capsys):
+def test_an_unreachable_scheduler_is_an_input_error(capsys, monkeypatch):
+    from expander_sim import executor
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT_S", 1.0)   # nothing listens there: no need to wait 10 s
     rc = main(ARGS + ["--scheduler", "tcp://127.0.0.1:9", "--quiet"])
     err = capsys.readouterr().err
     assert rc == 2 and "scheduler" in err

@@ -98,7 +98,10 @@ def test_two_chambers_equalise_at_the_orifice_rate():
     n = 720
     G_star = math.sqrt(k / R) * (2 / (k + 1)) ** ((k + 1) / (2 * (k - 1)))
     tau = V / (CA * math.sqrt(R * T0) * G_star * math.sqrt(R))   # ~ m / mdot
-    t_end = 3 * tau
+    # choked most of the way, the flow equalises the chambers in about half of tau: one cycle of 0.3 tau ends
+    # inside the transient, the traced second cycle runs through the equalisation (and the reference
+    # integrator does not crawl along the sqrt(dp) equilibrium for tens of seconds)
+    t_end = 0.3 * tau
     omega = 2 * math.pi / t_end
     mach = machine_arrays(n_ch=2, n_grid=n, omega=omega, V=V, paths=[(0, 1)], CA=CA)
     sa, sb = fl.state_pT(p0a, T0), fl.state_pT(p0b, T0)
@@ -136,6 +139,7 @@ def test_two_chambers_equalise_at_the_orifice_rate():
     pa, _, _ = fl.pTx(np.array([y1[0] / V]), np.array([y1[2] / y1[0]]))
     pb, _, _ = fl.pTx(np.array([y1[1] / V]), np.array([y1[3] / y1[1]]))
     assert pa_ref / p0a < 0.8, "the test must move the pressures substantially"
+    assert pb_ref / pa_ref < 0.9, "the first cycle must end inside the transient"
     assert pa[0] == pytest.approx(pa_ref, rel=5e-3)
     assert pb[0] == pytest.approx(pb_ref, rel=5e-3)
     # the traced run: initial mass flow against the nozzle formula, pressure histories against scipy
@@ -152,8 +156,8 @@ def test_two_chambers_equalise_at_the_orifice_rate():
     md0 = CA * p0a * math.sqrt(k / (R * T0)) * (2 / (k + 1)) ** ((k + 1) / (2 * (k - 1)))
     md_ref0 = -rhs(0.0, [ma, ma * cv * T0, mb, mb * cv * T0])[0]
     assert md_ref0 == pytest.approx(md0, rel=2e-3)   # the reference starts from the real-gas mass (Z ~ 0.999)
-    # the solver's flow at t = 0: the mass through the path in a cycle 2000 times shorter (0.15 % of
-    # the relaxation time: the choked flow falls by < 0.1 % in it) against the formula
+    # the solver's flow at t = 0: the mass through the path in a cycle 2000 times shorter (0.015 % of
+    # the relaxation time: the choked flow falls by < 0.01 % in it) against the formula
     res3 = solve_cycles(fl.table, mach._replace(omega=omega * 2000.0), y0, [], [], 1.0, f(sa["rho"]),
                         abs(f(sa["u"])) + 1e5, SolverSettings(rtol=1e-9, max_cycles=1), traces=False)
     dt = 2 * math.pi / (omega * 2000.0)
