@@ -2,10 +2,14 @@
 ``LocalCluster`` of N worker processes (``--scheduler``), each as a fresh ``expsim`` process timed from
 outside (start-up, kernel loading from the disk cache and all).
 
-Run: ``python benches/bench_parallel.py [--jobs N] [--json]``. A benchmark, not a test: it prints numbers.
-With ``--json`` the last stdout line is one JSON object: ``points``, ``jobs1_s``, ``jobsN_s``, ``jobs``,
-``dask_s`` and ``identical`` (true when the three tables hold the same rows, every column but the
-per-point wall time compared as written).
+Run: ``python benches/bench_parallel.py [--jobs N] [--repeats R] [--json]``. A benchmark, not a test: it
+prints numbers. With ``--json`` the last stdout line is one JSON object: ``points``, ``jobs1_s``,
+``jobsN_s``, ``jobs``, ``dask_s`` (its workers cold: the first sweep sent to a new cluster), ``dask_preload_s``
+(the same on a cluster whose workers were started with ``--preload expander_sim.dask_worker``, as a standing
+cluster's are after its first sweep) and ``identical`` (true when every table holds the same rows, every column
+but the per-point wall time compared as written); with ``--repeats R`` the three runs are repeated R times
+in turn (jobs 1, jobs N, dask, jobs 1, ...) and the times are the medians, their ranges printed (a shared
+virtual machine's speed drifts by tens of per cent within minutes: one run of each can mislead).
 """
 from __future__ import annotations
 
@@ -14,6 +18,7 @@ import csv
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -69,27 +74,42 @@ def main() -> int:
     ap.add_argument("--fluid", default="steam")
     ap.add_argument("--p", action="append", help=f"supply pressures (default {' '.join(DEFAULT_P)})")
     ap.add_argument("--rpm", default=DEFAULT_RPM, help=f"speeds (default {DEFAULT_RPM})")
+    ap.add_argument("--repeats", type=int, default=1, help="rounds of the three runs, in turn (medians)")
     ap.add_argument("--json", action="store_true", help="last line: one JSON object")
     a = ap.parse_args()
+    if a.repeats < 1:
+        ap.error(f"--repeats: {a.repeats} is not allowed: an integer >= 1")
     sweep_args = ["--geometry", a.geometry, "--fluid", a.fluid, "--rpm", a.rpm]
     for p in a.p or DEFAULT_P:
         sweep_args += ["--p", p]
+    times: dict[str, list[float]] = {"jobs1": [], "jobsN": [], "dask": [], "dask_preload": []}
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
-        t1 = run_sweep(sweep_args, d / "jobs1.csv", ["--jobs", "1"])
-        tn = run_sweep(sweep_args, d / "jobsN.csv", ["--jobs", str(a.jobs)])
-        from distributed import LocalCluster  # the cluster is started outside the timing, its workers cold
+        from distributed import LocalCluster
 
-        with LocalCluster(n_workers=a.jobs, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster:
-            td = run_sweep(sweep_args, d / "dask.csv", ["--scheduler", cluster.scheduler_address])
-        rows = [table(d / f) for f in ("jobs1.csv", "jobsN.csv", "dask.csv")]
+        for _ in range(a.repeats):
+            times["jobs1"].append(run_sweep(sweep_args, d / "jobs1.csv", ["--jobs", "1"]))
+            times["jobsN"].append(run_sweep(sweep_args, d / "jobsN.csv", ["--jobs", str(a.jobs)]))
+            # a new cluster each time, started outside the timing: its workers cold (a user's first sweep on
+            # a new cluster), or loaded at their start by the preload
+            for key, kw in (("dask", {}), ("dask_preload", {"preload": ["expander_sim.dask_worker"]})):
+                with LocalCluster(n_workers=a.jobs, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, **kw) as cluster:
+                    times[key].append(run_sweep(sweep_args, d / f"{key}.csv",
+                                                ["--scheduler", cluster.scheduler_address]))
+            rows += [table(d / f"{k}.csv") for k in times]
     load = os.getloadavg()[0]
+    t1, tn, td, tp = (statistics.median(times[k]) for k in ("jobs1", "jobsN", "dask", "dask_preload"))
     out = {"points": len(rows[0]), "jobs1_s": round(t1, 3), "jobsN_s": round(tn, 3), "jobs": a.jobs,
-           "dask_s": round(td, 3), "identical": rows[0] == rows[1] == rows[2]}
+           "dask_s": round(td, 3), "dask_preload_s": round(tp, 3), "identical": all(r == rows[0] for r in rows)}
     print(f"{out['points']} points ({a.geometry}, {a.fluid}, p {' '.join(a.p or DEFAULT_P)}, rpm {a.rpm}); "
           f"expsim sweep wall time: --jobs 1 {t1:.2f} s, --jobs {a.jobs} {tn:.2f} s ({t1 / tn:.2f}x), "
-          f"dask LocalCluster of {a.jobs} {td:.2f} s ({t1 / td:.2f}x); identical rows: {out['identical']}")
+          f"dask LocalCluster of {a.jobs} {td:.2f} s ({t1 / td:.2f}x), preloaded workers {tp:.2f} s ({t1 / tp:.2f}x); "
+          f"identical rows: {out['identical']}")
+    if a.repeats > 1:
+        print("medians of " + str(a.repeats) + " rounds; ranges: " + ", ".join(
+            f"{k} {min(v):.2f}-{max(v):.2f} s" for k, v in times.items()))
     # a shared machine gives fewer cores than it has: the CPU seconds show the work was not duplicated
     print(f"CPU s of the expsim process trees: --jobs 1 {CPU['jobs1']:.1f}, --jobs {a.jobs} {CPU['jobsN']:.1f}; "
           f"load average {load:.2f} on {os.cpu_count()} cores at the end")

@@ -10,8 +10,9 @@ Results are returned in the order of the arguments whatever the executor, job co
 the computation itself is the same code on the same inputs, so results are identical bit for bit.
 
 A cluster for ``--scheduler``: on one machine ``dask scheduler`` (it prints its address, tcp://host:8786),
-on every machine ``dask worker tcp://host:8786 --nworkers N --nthreads 1`` in an environment where this
-same expander_sim is installed (calls are sent by reference to its functions, not as code).
+on every machine ``dask worker tcp://host:8786 --nworkers N --nthreads 1 --preload expander_sim.dask_worker``
+in an environment where this same expander_sim is installed (calls are sent by reference to its functions,
+not as code; the preload, :mod:`expander_sim.dask_worker`, loads the kernels as a worker starts).
 """
 from __future__ import annotations
 

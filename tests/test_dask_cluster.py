@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -22,20 +23,43 @@ def _rows(path: Path) -> list[dict]:
         return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in csv.DictReader(f)]
 
 
-@pytest.fixture(scope="module")
-def cluster():
+@contextmanager
+def _local_cluster(**kw):
     # the workers import this checkout's expander_sim (they inherit the environment at start)
     old = os.environ.get("PYTHONPATH")
     os.environ["PYTHONPATH"] = str(ROOT) + (os.pathsep + old if old else "")
     try:
-        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                      dashboard_address=None) as c:
+        with distributed.LocalCluster(threads_per_worker=1, processes=True, dashboard_address=None, **kw) as c:
             yield c
     finally:
         if old is None:
             os.environ.pop("PYTHONPATH", None)
         else:
             os.environ["PYTHONPATH"] = old
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with _local_cluster(n_workers=2) as c:
+        yield c
+
+
+@pytest.mark.slow  # an end-to-end run (real processes or a full study)
+def test_a_preloaded_worker_has_the_kernels_before_its_first_point(tmp_path, capsys):
+    # before the module's shared cluster exists (two clusters at once fight over the dashboard port)
+    local, remote = tmp_path / "local.csv", tmp_path / "dask.csv"
+    assert main(ARGS + ["--jobs", "1", "--out", str(local)]) == 0
+    # a lambda is sent by value (cloudpickle); a function of this test module would be sent by reference
+    kernels_loaded = lambda: (  # noqa: E731
+        "expander_sim.api" in __import__("sys").modules
+        and bool(__import__("expander_sim.solver.stiff", fromlist=["x"]).integrate_cycle_stiff.overloads))
+    with _local_cluster(n_workers=1, preload=["expander_sim.dask_worker"]) as c:
+        with distributed.Client(c.scheduler_address) as client:
+            loaded = client.run(kernels_loaded)
+        assert list(loaded.values()) == [True]
+        assert main(ARGS + ["--scheduler", c.scheduler_address, "--out", str(remote)]) == 0
+    capsys.readouterr()
+    assert _rows(remote) == _rows(local)
 
 
 @pytest.mark.slow  # an end-to-end run (real processes or a full study)
