@@ -107,6 +107,8 @@ SECTIONS: dict[str, dict[str, Key | tuple[Key, ...]]] = {
         "rotor_flank_measured_mm": _num("mm", 0, 500, default=0.0, machines=("wankel",)),  # information only
         "port_feed_d_mm": _num("mm", 0, 100, default=0.0, machines=("wankel",)),  # 0: no supply fitting
         "port_feed_Cd": _num("-", 0, 1, lo_open=True, default=0.65, machines=("wankel",)),
+        # the solenoid command's start before the chamber's TDC, the pulse keeping its tabulated length
+        "solenoid_start_before_tdc_deg": _num("deg", -180, 180, default=0.0, machines=("wankel",)),
     },
     "operation": {
         "cycle_deg": _num("shaft deg", 360, 720, default=720.0, machines=("counterflow",)),
