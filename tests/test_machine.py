@@ -91,6 +91,22 @@ def test_wankel_solenoid_in_series_and_dt_shaft():
     assert t["dt_rotor_deg"] == pytest.approx(80 / 3)
 
 
+def test_wankel_solenoid_start_moves_the_whole_pulse():
+    sp = load_machine("wankel")
+    moved = sp.with_params(solenoid_start_before_tdc_deg=30.0)
+    t = moved.sample(op(inlet="solenoid")).timing["solenoid_1"]
+    assert (t["open_before_tdc_deg"], t["close_after_tdc_deg"]) == (30.0, 50.0)   # the pulse keeps its 80 deg
+    assert "solenoid_start_before_tdc_deg" in t["source"]
+    # the same chamber areas as the same timing typed as an override
+    by_hand = sp.sample(op(inlet="solenoid", open_deg=30.0, close_deg=50.0))
+    assert np.array_equal(moved.sample(op(inlet="solenoid")).paths[0].CA, by_hand.paths[0].CA)
+    # a typed timing is the user's: the calibrated start does not move it
+    t = moved.sample(op(inlet="solenoid", open_deg=5.0, close_deg=50.0)).timing["solenoid_1"]
+    assert (t["open_before_tdc_deg"], t["close_after_tdc_deg"]) == (5.0, 50.0)
+    with pytest.raises(InputError, match="solenoid_start_before_tdc_deg"):
+        sp.with_params(solenoid_start_before_tdc_deg=300.0).sample(op(inlet="solenoid"))
+
+
 def test_injector_half_the_solenoid_area():
     sp = load_machine("uniflow")
     a = sp.sample(op(inlet="solenoid", fluid_name="Nitrogen")).paths[0].CA.max()
