@@ -21,8 +21,6 @@ def data_root() -> Path:
     env = os.environ.get("EXPSIM_DATA")
     if env:
         return Path(env)
-    here = _HERE
-    repo = here.parent
-    if (repo / "geometries").is_dir():
-        return repo
-    return here / "_data"
+    if (_HERE.parent / "geometries").is_dir():
+        return _HERE.parent
+    return _HERE / "_data"

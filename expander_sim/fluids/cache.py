@@ -55,20 +55,29 @@ def cache_path(name: str, ranges: dict) -> Path:
 
 def load(path: Path) -> FluidTable | None:
     """Table stored at ``path``, or None if missing or unreadable (it is then rebuilt)."""
+    z = load_arrays(path, tuple(FluidTable.__annotations__))
+    if z is None:
+        return None
+    fields = {}
+    for f, ann in FluidTable.__annotations__.items():
+        ann = getattr(ann, "__forward_arg__", ann)
+        ann = getattr(ann, "__name__", ann)
+        a = z[f]
+        if ann == "float":
+            fields[f] = float(a)
+        elif ann == "int":
+            fields[f] = int(a)
+        else:
+            fields[f] = np.ascontiguousarray(a)
+    return FluidTable(**fields)
+
+
+def load_arrays(path: Path, names: tuple[str, ...]) -> dict[str, np.ndarray] | None:
+    """The arrays ``names`` of the .npz at ``path`` (:func:`save_arrays`), or None if it is missing,
+    unreadable or lacks one of them."""
     try:
         with np.load(path, allow_pickle=False) as z:
-            fields = {}
-            for f, ann in FluidTable.__annotations__.items():
-                ann = getattr(ann, "__forward_arg__", ann)
-                ann = getattr(ann, "__name__", ann)
-                a = z[f]
-                if ann == "float":
-                    fields[f] = float(a)
-                elif ann == "int":
-                    fields[f] = int(a)
-                else:
-                    fields[f] = np.ascontiguousarray(a)
-        return FluidTable(**fields)
+            return {n: z[n] for n in names}
     except (OSError, KeyError, ValueError, EOFError):
         return None
 

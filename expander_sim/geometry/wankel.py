@@ -124,16 +124,13 @@ def flank_profile(e: float, R: float, n_phi: int = 1201, n_theta: int = 241):
 
     About 0.25 s of numpy per machine size, on the way of every command's first Wankel sample: kept in the
     cache directory (next to the property tables), the very arrays computed, keyed on the exact inputs."""
-    from ..fluids.cache import cache_dir, save_arrays
+    from ..fluids.cache import cache_dir, load_arrays, save_arrays
 
     key = f"{FLANK_FORMAT}:{float(e).hex()}:{float(R).hex()}:{int(n_phi)}:{int(n_theta)}"
     path = cache_dir() / f"wankel-flank-{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if str(z["key"]) == key:
-                return z["phi"], z["r"]
-    except (OSError, KeyError, ValueError, EOFError):
-        pass
+    z = load_arrays(path, ("key", "phi", "r"))
+    if z is not None and str(z["key"]) == key:
+        return z["phi"], z["r"]
     phis, rmin = _envelope(e, R, n_phi, n_theta)
     try:
         save_arrays(path, key=np.array(key), phi=phis, r=rmin)

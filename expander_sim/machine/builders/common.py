@@ -54,13 +54,21 @@ def timed_valve(spec, vname: str):
 
 
 def resolve_timing(spec, table: str, op: OperatingPoint, period_deg: float, override: bool = True,
-                   what: str = "inlet", after_tdc: bool = False) -> tuple[float, float, str]:
+                   what: str = "inlet", after_tdc: bool = False,
+                   advance_key: str | None = None) -> tuple[float, float, str]:
     """(open_before_tdc_deg, close_after_tdc_deg, source) from the table, with the op's overrides.
-    ``after_tdc``: the table's opening column is an angle after TDC, not before it."""
+    ``after_tdc``: the table's opening column is an angle after TDC, not before it. ``advance_key``: a
+    ``geometry`` number of the machine [deg] that moves the tabulated pulse earlier, keeping its length
+    (not a typed timing: that is the user's)."""
     o, c, src = _table(table, str(timings_dir())).lookup(op.fluid_name, op.p_supply, op.rpm)
     if after_tdc:
         o = -o
-    if override and (op.open_deg is not None or op.close_deg is not None):
+    typed = override and (op.open_deg is not None or op.close_deg is not None)
+    shift = spec.params().num("geometry", advance_key) if advance_key and not typed else 0.0
+    if shift:
+        o, c = o + shift, c - shift
+        src += f"; its start moved {shift:g} deg earlier (geometry.{advance_key})"
+    if typed:
         parts = []
         if op.open_deg is not None:
             o = float(op.open_deg)
@@ -71,7 +79,7 @@ def resolve_timing(spec, table: str, op: OperatingPoint, period_deg: float, over
         src = "user override (" + ", ".join(parts) + "); other edge from " + src
     # name each edge as the user gave it: the flag (--open / --close) or the timing table's column
     names = {e: e if override and getattr(op, f"{e}_deg") is not None else f"timings/{table}.csv: {e}"
-             for e in ("open", "close")}
+             + (f" + geometry.{advance_key}" if shift else "") for e in ("open", "close")}
     for e, v in (("open", o), ("close", c)):
         if not -period_deg < v < period_deg:
             raise InputError(names[e], v, f"within (-{period_deg:g}, {period_deg:g}) crank deg of TDC for the "

@@ -66,18 +66,9 @@ class Wankel(Builder):
             table = spec.data.get("timing_tables", {}).get("solenoid")
             if not table:
                 raise InputError(f"{spec.label}: timing_tables.solenoid", "missing", "a table name")
-            o, c, src = resolve_timing(spec, table, op, 360.0)
-            if op.open_deg is None and op.close_deg is None:
-                # Table 4-14 gives the pulse's length (dt = 80) but not where it starts (App. D.3): the
-                # start is a setting of the rig, one for every speed and fluid; the pulse keeps its length
-                a = spec.params().num("geometry", "solenoid_start_before_tdc_deg")
-                if a:
-                    o, c = o + a, c - a
-                    if not (-360.0 < o < 360.0 and -360.0 < c < 360.0):
-                        raise InputError(f"{spec.label}: geometry.solenoid_start_before_tdc_deg", a,
-                                         f"a start keeping the pulse within a shaft turn of TDC ({o - a:g} deg "
-                                         f"before to {c + a:g} deg after in the timing table)")
-                    src += f"; its start moved {a:g} deg earlier (geometry.solenoid_start_before_tdc_deg)"
+            # Table 4-14 gives the pulse's length (dt = 80) but not where it starts (App. D.3): the start is
+            # a setting of the rig, one for every speed and fluid
+            o, c, src = resolve_timing(spec, table, op, 360.0, advance_key="solenoid_start_before_tdc_deg")
             sol_CA = []
             for j, psi in enumerate(psis):
                 tdc = math.pi / 2 if math.sin(psi) > 0 else 1.5 * math.pi  # the TDC this port serves
