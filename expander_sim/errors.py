@@ -11,6 +11,11 @@ class InputError(ValueError):
         self.allowed = allowed
         super().__init__(f"{field}: {value!r} is not allowed; expected {allowed}")
 
+    def __reduce__(self):
+        # raised in a worker process it must cross back to the parent: the default pickling calls
+        # __init__ with the one message argument, and the pool then breaks instead of reporting it
+        return type(self), (self.field, self.value, self.allowed)
+
 
 class SolverError(RuntimeError):
     """The solver left its valid domain (a state outside the property table, a NaN)."""

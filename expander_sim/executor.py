@@ -56,8 +56,8 @@ def add_executor_args(p: argparse.ArgumentParser) -> None:
 
 
 class _Raised:
-    """An exception carried back from a worker by value: some (InputError) cannot be unpickled as such,
-    because their constructor takes other arguments than ``args``."""
+    """An exception carried back from a worker by value: one whose constructor takes other arguments than
+    ``args`` (a library's) cannot be unpickled as such (expsim's own InputError pickles itself)."""
 
     def __init__(self, exc: BaseException):
         self.cls = type(exc)

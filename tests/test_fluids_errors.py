@@ -95,3 +95,14 @@ def test_a_fluid_without_transport_data_is_an_input_error_for_the_heat_model():
 
     with pytest.raises(InputError, match=r"fluid: 'MD4M' is not allowed; expected a fluid with CoolProp transport"):
         transport_fit("MD4M")
+
+
+def test_input_error_crosses_a_process_boundary():
+    """Raised in a worker (a plain process pool, a dask worker) it must come back as itself, not break the pool."""
+    import pickle
+
+    e = InputError("geometry.solenoid_feed_d_mm", 0.1, "0.8 .. 6")
+    back = pickle.loads(pickle.dumps(e))
+    assert type(back) is InputError
+    assert (back.field, back.value, back.allowed) == (e.field, e.value, e.allowed)
+    assert str(back) == str(e)
