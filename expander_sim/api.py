@@ -15,7 +15,6 @@ import numpy as np
 
 from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, with_wall
 from .errors import InputError, SolverError
-from .fluids import get_fluid
 from .losses.friction import friction_torque
 from .losses.wall_balance import balance_wall
 from .machine import MachineSpec, load_machine
@@ -162,14 +161,12 @@ def _sweep_point(kw: dict) -> dict | SolverError:
 
 def _prepare_pool(kws: list[dict]) -> None:
     """What every worker of a local sweep needs, done once here before the pool forks (the workers start
-    with it in memory): on a first run after install each worker would otherwise build the same property
-    table from CoolProp and compile the same kernels at the same time. The property tables and the first
-    point's case (the property kernels, the machine's geometry caches) here; the cycle kernels start
-    compiling in the background now and are finished by the executor before it forks
-    (:func:`expander_sim.solver.first_run.prepare`)."""
+    with it in memory): on a first run after install each worker would otherwise compile the same kernels
+    at the same time. The first point's case (the property kernels, the machine's geometry caches) here;
+    the cycle kernels start compiling in the background now and are finished by the executor before it
+    forks (:func:`expander_sim.solver.first_run.prepare`), which also loads the property tables of the
+    sweep's fluids (``Executor(fluids=...)``)."""
     start_background_compile()
-    for name in sorted({str(kw.get("fluid", "steam")) for kw in kws}):
-        get_fluid(name)
     try:
         assemble(**{k: v for k, v in kws[0].items() if k not in _RUN_ONLY})
     except (InputError, SolverError, TypeError):
@@ -222,7 +219,8 @@ def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None 
     if scheduler is None and kws:
         kws = _with_loaded_machines(kws)
         _prepare_pool(kws)
-    with Executor(jobs=jobs, scheduler=scheduler) as ex:
+    fluids = sorted({str(kw.get("fluid", "steam")) for kw in kws})
+    with Executor(jobs=jobs, scheduler=scheduler, fluids=fluids) as ex:
         for r in ex.imap(_sweep_point, kws, on_done=progress):
             if isinstance(r, SolverError) and errors == "raise":
                 raise r

@@ -4,7 +4,9 @@
 every core this process may use); ``Executor(scheduler="tcp://host:8786")`` sends the same calls to a
 ``dask.distributed`` scheduler (optional extra: ``pip install 'expander_sim[cluster]'``). Workers live for
 the executor's lifetime, so each one loads the property tables (disk cache) and the compiled kernels
-(``NUMBA_CACHE_DIR``) once, on its first point, and reuses them for every later one.
+(``NUMBA_CACHE_DIR``) once and reuses them for every later point. A local pool gets them before it forks:
+the cycle kernels always, the property tables of the ``fluids`` it is told about (on a first run after
+install each worker would otherwise build the same table from CoolProp at the same time).
 
 Results are returned in the order of the arguments whatever the executor, job count or completion order;
 the computation itself is the same code on the same inputs, so results are identical bit for bit.
@@ -108,13 +110,14 @@ class Executor:
     evaluations), with the same warm workers.
     """
 
-    def __init__(self, jobs: int | None = None, scheduler: str | None = None):
+    def __init__(self, jobs: int | None = None, scheduler: str | None = None, fluids: Sequence[str] = ()):
         if scheduler is not None and jobs is not None:
             raise InputError("jobs", jobs, "no --jobs with --scheduler (the cluster's workers are the jobs)")
         self.scheduler = scheduler
         self.jobs = check_jobs(jobs)
         self._pool: ProcessPoolExecutor | None = None
         self._client = None
+        self._fluids = tuple(sorted(set(fluids)))
 
     def __enter__(self) -> "Executor":
         return self
@@ -172,8 +175,14 @@ class Executor:
             yield from self._dask_completed(fn, args)
             return
         if self._pool is None:
-            from .solver.first_run import load_cycle_kernels, prepare
+            from .solver.first_run import load_cycle_kernels, prepare, start_background_compile
 
+            if self._fluids:
+                from .fluids import get_fluid
+
+                start_background_compile()  # a first run: the tables below build while the kernels compile
+                for name in self._fluids:  # the property tables built or loaded once, here
+                    get_fluid(name)
             prepare()  # the cycle kernels compiled once, here, not by every worker at the same time
             ctx = _start_context()
             if ctx.get_start_method() == "fork":

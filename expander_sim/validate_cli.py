@@ -111,7 +111,7 @@ def cmd_validate(a: argparse.Namespace) -> int:
     rows = compare.torque_rows(a.machine) + compare.mass_flow_rows(a.machine) + compare.dryness_rows(a.machine)
     rows = intervals.with_joint_rows(rows)  # a member's interval needs every joint fit point's sensitivities
     n_runs = len(intervals.plan_tasks(rows, specs)[0])
-    with Executor(jobs=a.jobs, scheduler=a.scheduler) as ex:
+    with Executor(jobs=a.jobs, scheduler=a.scheduler, fluids=[r["fluid"] for r in rows]) as ex:
         with Progress(n_runs, "validate", quiet=a.quiet) as bar:
             pred = intervals.run_predictions(rows, specs, executor=ex, progress=lambda i, n, r: bar.update(
                 f"{r['machine']} {r['inlet']} {r['fluid']} {r['rpm']} rpm"))
@@ -145,7 +145,8 @@ def cmd_cross(a: argparse.Namespace) -> int:
 
     if a.max_evals < 1:
         raise InputError("max-evals", a.max_evals, "an integer >= 1")
-    with Progress(None, "validate --cross", quiet=a.quiet) as bar, Executor(jobs=a.jobs, scheduler=a.scheduler) as ex:
+    with Progress(None, "validate --cross", quiet=a.quiet) as bar, Executor(jobs=a.jobs, scheduler=a.scheduler,
+                                                                            fluids=compare.VALIDATED_FLUIDS) as ex:
         recs = cross_records(a.machine, max_evals=a.max_evals, jobs=a.jobs, scheduler=a.scheduler, executor=ex,
                              targets=a.targets, in_sample=a.in_sample, progress=lambda n, cost, params: bar.update(f"refit evaluation {n}: cost {cost:.4f}"))
     if a.json:

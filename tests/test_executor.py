@@ -53,6 +53,23 @@ def test_one_executor_serves_many_maps_in_order():
         assert ex.map(_square, [3, 1]) == [9, 1]
 
 
+def _tables_in_memory(_x: int) -> list[str]:
+    from expander_sim import fluids
+
+    return sorted({key[0] for key in fluids._MEMORY})
+
+
+def test_a_local_pool_starts_with_the_property_tables_it_was_told_about(monkeypatch):
+    # built or loaded once by the caller before the workers fork: on a first run after install each
+    # worker would otherwise build the same table from CoolProp at the same time
+    from expander_sim import fluids
+
+    monkeypatch.setattr(fluids, "_MEMORY", {})  # as in a fresh process: no table loaded yet
+    with Executor(jobs=2, fluids=["nitrogen", "steam"]) as ex:
+        seen = ex.map(_tables_in_memory, range(2))
+    assert all({"Nitrogen", "Water"} <= set(s) for s in seen)
+
+
 @pytest.mark.parametrize("bad", [0, -1, 1.5, True])
 def test_bad_job_counts_are_input_errors(bad):
     with pytest.raises(InputError) as e:

@@ -218,7 +218,7 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
     Returns the best values seen (``x``), their cost, simulated figures (``sims``) and the evaluations."""
     from scipy.optimize import least_squares  # noqa: PLC0415 - only the calibration needs it
 
-    ex = Executor(jobs=jobs, scheduler=scheduler)
+    ex = Executor(jobs=jobs, scheduler=scheduler, fluids=[p["row"]["fluid"] for p in pts])
     n_eval = [0]
     best = {"cost": math.inf, "x": x0, "sims": None, "line_ua": None}
 

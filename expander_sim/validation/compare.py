@@ -174,10 +174,14 @@ def simulate_rows(rows: list[dict], spec_for: Callable | None = None, executor=N
     return simulate_tasks([(r, None, None) for r in rows], spec_for, executor, progress, catch)
 
 
+#: the fluids of the measured series (validation_data/torque.csv)
+VALIDATED_FLUIDS = ("steam", "nitrogen")
+
+
 def torque_rows(machines: Iterable[str] | None = None) -> list[dict]:
     """The torque points :func:`torque_records` simulates: steam and nitrogen, of ``machines`` (or all)."""
     return [r for r in data.load_torque()
-            if (machines is None or r["machine"] in machines) and r["fluid"] in ("steam", "nitrogen")]
+            if (machines is None or r["machine"] in machines) and r["fluid"] in VALIDATED_FLUIDS]
 
 
 def torque_records(machines: Iterable[str] | None = None, spec_for: Callable | None = None,
