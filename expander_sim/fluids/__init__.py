@@ -31,6 +31,7 @@ PROPERTY_COMPILE_ESTIMATE_S = 10.0
 _ALIASES = {"steam": "Water", "water": "Water", "nitrogen": "Nitrogen", "n2": "Nitrogen", "air": "Air"}
 _RANGE_KEYS = ("p_min", "p_max", "T_max", "p_dome_max", "n_grid")
 _MEMORY: dict = {}
+_compile_announced = False  # the property kernels' first-run compile announced in this process
 #: called (no arguments) before a table is built: a table build means a first run, and the solver uses
 #: the build's time to compile its kernels in another process (expander_sim.solver.first_run)
 TABLE_BUILD_HOOKS: list = []
@@ -140,7 +141,9 @@ def get_fluid(name: str, **ranges) -> Fluid:
             cache.save(path, tab)
         except OSError as e:  # a read-only cache must not stop a run
             warnings.warn(f"expsim: could not write property cache {path}: {e}")
-    if cache.needs_compile(_state_pT_vec):
+    global _compile_announced
+    if not _compile_announced and cache.needs_compile(_state_pT_vec):
+        _compile_announced = True  # one notice: the kernels compile once per process, not once per fluid
         print(f"expsim: compiling the property kernels (first run after install only, about "
               f"{PROPERTY_COMPILE_ESTIMATE_S:.0f} s; cached afterwards)", file=sys.stderr, flush=True)
     fl = Fluid(cp_name, full, tab)
