@@ -36,6 +36,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fuzz_cases as F
+from expander_sim.api import run_case
+from expander_sim.errors import SolverError
 
 #: known failure class -> who fixes it; empty since issue 13 items 3 and 5 (converged judged on the
 #: reported cycle, reversed net flow reported with exhaust_note, --open/--close named by their flags)
@@ -335,12 +337,13 @@ def test_co2_runs_on_the_pdsim_piston_when_it_fills_enough(p, rpm):
 
 
 def test_a_chamber_filled_with_liquid_says_so():
-    """1.5 bar steam on a 280 K wall at 50 rpm condenses until the Wankel chamber holds liquid (quality
-    ~1e-6, ~950 kg/m3), which the table does not hold: the message says so instead of 'check the limits'."""
-    case = {"geometry": "wankel", "fluid": "steam", "p": "1.5bar", "rpm": "50", "losses": "all", "T-wall": "280K"}
-    res = _cli(case)
-    assert F.check_cli(case, res) is None and res[0] == 3, res
-    assert "the chamber fills with liquid (quality " in res[2], res[2]
+    """1.5 bar steam on a 280 K wall at 50 rpm, condensing at 2 kW/m2/K, condenses until the Wankel chamber
+    holds liquid (quality ~1e-7), which the table does not hold: the message says so instead of 'check the
+    limits'. (With the calibrated h_cond, 12.6 kW/m2/K, the same chamber empties below the table's lowest
+    pressure first, and says that.)"""
+    with pytest.raises(SolverError) as e:
+        run_case("wankel", "steam", 1.5e5, 50.0, T_wall=280.0, params={"h_cond": 2000.0})
+    assert "the chamber fills with liquid (quality " in str(e.value), str(e.value)
 
 
 def test_co2_with_wall_heat_runs():

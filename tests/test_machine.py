@@ -107,6 +107,20 @@ def test_wankel_solenoid_start_moves_the_whole_pulse():
         sp.with_params(solenoid_start_before_tdc_deg=300.0).sample(op(inlet="solenoid"))
 
 
+def test_wankel_solenoid_feed_is_its_own_bore():
+    sp = load_machine("wankel")
+    a = sp.with_params(solenoid_feed_d_mm=1.0, port_feed_d_mm=2.0)
+    b = sp.with_params(solenoid_feed_d_mm=3.0, port_feed_d_mm=2.0)
+    assert a.sample(op(inlet="solenoid")).timing["port_feed"]["d_m"] == pytest.approx(1.0e-3)
+    assert b.sample(op(inlet="solenoid")).timing["port_feed"]["d_m"] == pytest.approx(3.0e-3)
+    # the port configuration keeps its own line: the solenoid's bore does not move it
+    assert np.array_equal(a.sample(op(inlet="port")).paths[0].CA, b.sample(op(inlet="port")).paths[0].CA)
+    # a wider line in series lets more through: never less area anywhere
+    assert np.all(b.sample(op(inlet="solenoid")).paths[0].CA >= a.sample(op(inlet="solenoid")).paths[0].CA)
+    with pytest.raises(InputError, match="solenoid_feed_d_mm"):
+        sp.with_params(solenoid_feed_d_mm=0.1).sample(op(inlet="solenoid"))
+
+
 def test_injector_half_the_solenoid_area():
     sp = load_machine("uniflow")
     a = sp.sample(op(inlet="solenoid", fluid_name="Nitrogen")).paths[0].CA.max()

@@ -107,6 +107,8 @@ SECTIONS: dict[str, dict[str, Key | tuple[Key, ...]]] = {
         "rotor_flank_measured_mm": _num("mm", 0, 500, default=0.0, machines=("wankel",)),  # information only
         "port_feed_d_mm": _num("mm", 0, 100, default=0.0, machines=("wankel",)),  # 0: no supply fitting
         "port_feed_Cd": _num("-", 0, 1, lo_open=True, default=0.65, machines=("wankel",)),
+        # the supply bore in series with each solenoid valve of the solenoid configuration; 0: port_feed_d_mm's
+        "solenoid_feed_d_mm": _num("mm", 0, 100, default=0.0, machines=("wankel",)),
         # the solenoid command's start before the chamber's TDC, the pulse keeping its tabulated length
         "solenoid_start_before_tdc_deg": _num("deg", -180, 180, default=0.0, machines=("wankel",)),
     },
@@ -193,6 +195,7 @@ VALVE_PARAMETERS: dict[str, Key] = {
     "k_close_delay": _num("-", 0, 20, lo_open=True),          # closing delay / opening delay
     "tau_coil_ms": _num("ms", 0, 500),                        # coil L/R (0: saturated coil)
     "hot_seat_gap_um": _num("um", 0, 500),                    # equivalent gap of a hot, weeping seat
+    "hot_close_per_100K": _num("1/(100 K)", 0, 20),           # drop-out delay's growth above the rating
     "flow_ratio": _num("-", 0, 10, lo_open=True),             # effective area / the reference valve's
 }
 #: the parameters a timed valve needs from its own file (with a reference_valve the orifice and its Cd

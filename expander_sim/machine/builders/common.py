@@ -24,8 +24,10 @@ def _table(name: str, root: str) -> TimingTable:
     return TimingTable.from_csv(timings_dir() / f"{name}.csv")
 
 
-def timed_valve(spec, vname: str):
-    """The TimedValve ``vname`` (a valve file used by the machine) with the machine's calibration."""
+def timed_valve(spec, vname: str, op=None):
+    """The TimedValve ``vname`` (a valve file used by the machine) with the machine's calibration; with
+    the operating point ``op`` of a valve that holds the supply (an inlet), its drop-out delay grows above
+    the valve's temperature rating (:func:`hot_close_factor`)."""
     if vname not in spec.valves:
         raise InputError(f"{spec.label}: valve_files", vname, "listed in valve_files")
     vd = spec.valves[vname]
@@ -47,7 +49,8 @@ def timed_valve(spec, vname: str):
     if "delay" not in vd:
         raise InputError(f"valves/{vname}.toml: delay", "missing", "a table with dp_bar and t_ms")
     params = {"Cd": Cd, "t_stroke_open_ms": c(vname, "t_stroke_open_ms"),
-              "t_stroke_close_ms": c(vname, "t_stroke_close_ms"), "k_close_delay": c(vname, "k_close_delay")}
+              "t_stroke_close_ms": c(vname, "t_stroke_close_ms"),
+              "k_close_delay": c(vname, "k_close_delay") * (hot_close_factor(spec, vname, op) if op else 1.0)}
     if f"{vname}_tau_coil_ms" in cal:   # optional: coil time constant (valves/timed.py)
         params["tau_coil_ms"] = c(vname, "tau_coil_ms")
     return timed_valve_from_params(vname, params, vd["delay"], vd.get("shape", "cosine"), A)
@@ -122,6 +125,23 @@ def valve_fluid_temperature(op) -> float:
 
         return float(np.asarray(get_fluid("steam").T_sat(op.p_supply)))
     return 303.15
+
+
+def hot_close_factor(spec, vname: str, op) -> float:
+    """Factor on the drop-out (closing) delay of valve ``vname`` holding fluid hotter than its rating:
+    1 + c (T - T_rated)/100 K above it, 1 below (c: calibration ``hot_close_per_100K``, 0 = no effect;
+    T: :func:`valve_fluid_temperature`). Why: the thesis's solenoid valves, rated 10 bar at 100 C (3.4),
+    ran on 180 C steam, and it blames them for the measured admissions that outlast the command
+    ("especially with the higher temperatures for 10 bar steam (180 C)", App. G; the 30 deg command that
+    lasted 90 deg, 4.4.2). A plunger and guide tube growing by different amounts drag on the spring's
+    return, as the Wankel's apex seals grew and bound in steam (3.6), and a seat softened above its
+    rating holds the plunger longer. Nitrogen at 303 K is below the rating: its delay is the cold one."""
+    key = f"{vname}_hot_close_per_100K"
+    rated = spec.valves.get(vname, {}).get("rated_temperature_C")
+    if rated is None or key not in spec.calibration:
+        return 1.0
+    excess = valve_fluid_temperature(op) - (float(rated) + 273.15)
+    return 1.0 + spec.calibration[key].value * max(excess, 0.0) / 100.0
 
 
 def hot_seat_leak_CA(spec, vname: str, op) -> tuple[float, dict]:

@@ -72,7 +72,7 @@ class Counterflow(Builder):
         reading = P.str_("operation", "exhaust_timing", Counterflow.READINGS[cyc_deg],
                          default=Counterflow.READINGS[cyc_deg][0])
         V, dV, A = piston_arrays(g, theta)
-        valve = timed_valve(spec, inlet)
+        valve = timed_valve(spec, inlet, op)
         ex_valve = timed_valve(spec, spec.data.get("exhaust_valve", "solenoid"))
         omega = omega_of(op)
         dp_in = op.p_supply - op.p_exhaust

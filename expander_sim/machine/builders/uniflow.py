@@ -29,7 +29,7 @@ class Uniflow(Builder):
         V, dV, A = piston_arrays(g, theta)
         CA_ex = Cd_ex * ports.wall_port_area(theta, g["stroke"], g["rod"], h, w)
         th_po = ports.wall_port_open_angle(g["stroke"], g["rod"], h)
-        valve = timed_valve(spec, inlet)
+        valve = timed_valve(spec, inlet, op)
         omega = omega_of(op)
         dp = op.p_supply - op.p_exhaust
         table = spec.data.get("timing_tables", {}).get(inlet)

@@ -61,7 +61,7 @@ class Wankel(Builder):
         timing: dict = {}
         sol_CA = None
         if inlet == "solenoid":
-            valve = timed_valve(spec, "solenoid")
+            valve = timed_valve(spec, "solenoid", op)
             dp = op.p_supply - op.p_exhaust
             table = spec.data.get("timing_tables", {}).get("solenoid")
             if not table:
@@ -81,10 +81,15 @@ class Wankel(Builder):
         elif inlet != "port":
             raise InputError("inlet", inlet, "port or solenoid for the Wankel")
         # supply pipework/fitting feeding each port: a sharp-edged orifice in series with the uncovered
-        # port (and with the solenoid valve, which sits between the same supply line and the port)
+        # port (and with the solenoid valve, between its supply line and the port). The solenoid
+        # configuration's line may have its own bore (solenoid_feed_d_mm): fitting the valves changed the
+        # pipework at the ports (3.2.1, Figures 3-2 and 3-3), and with the port configuration's bore the
+        # solenoid configuration cannot reach the 1.1-1.9 times the port's torque it measured (Tables 3-5, 3-7)
         feed_CA = None
         P = spec.params()
         d_feed = P.num("geometry", "port_feed_d_mm") * MM
+        if inlet == "solenoid" and P.num("geometry", "solenoid_feed_d_mm") > 0:
+            d_feed = P.num("geometry", "solenoid_feed_d_mm") * MM
         if d_feed > 0:
             feed_CA = P.num("geometry", "port_feed_Cd") \
                 * 0.25 * math.pi * d_feed ** 2
