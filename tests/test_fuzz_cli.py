@@ -336,6 +336,16 @@ def test_co2_runs_on_the_pdsim_piston_when_it_fills_enough(p, rpm):
     assert json.loads(res[1])["converged"] is True
 
 
+def test_a_chamber_emptied_fast_by_condensation_names_the_low_pressure():
+    """1.5 bar steam on a 280 K wall at 20 rpm: the uni-flow's chamber empties by condensation so fast that
+    its last recorded state (0.35 bar, 0.1 deg before it leaves the table at 0.24 bar) lies well inside the
+    table; the message names the low pressure (judged on the last step's trend) instead of 'check the
+    operating point'."""
+    with pytest.raises(SolverError) as e:
+        run_case("uniflow", "steam", 1.5e5, 20.0, T_wall=280.0)
+    assert "falls below the table's lowest pressure" in str(e.value), str(e.value)
+
+
 def test_a_chamber_filled_with_liquid_says_so():
     """1.5 bar steam on a 280 K wall at 50 rpm, condensing at 2 kW/m2/K, condenses until the Wankel chamber
     holds liquid (quality ~1e-7), which the table does not hold: the message says so instead of 'check the

@@ -296,17 +296,23 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
             f"{T.min():.4g}-{T.max():.4g} K; {where}")
     x = out_st[j, :, COL_X]
     wet = x[x >= 0.0]  # negative outside the dome
+    # the state leaves the table after the last recorded row, fast where a chamber empties by condensation
+    # (0.35 bar and falling, 0.1 deg before leaving at 0.24): the ends are judged a degree further on the
+    # last step's trend too
+    ahead = 1.0 / DIAGNOSE_STEP_DEG
+    p_on = p + (p - out_st[j - 1, :, COL_P]) * ahead if j > 0 else p
+    T_on = T + (T - out_st[j - 1, :, COL_T]) * ahead if j > 0 else T
     if wet.size and wet.min() < 0.01:
         hint = (f"the chamber fills with liquid (quality {wet.min():.2g}), and the table holds vapour and wet "
                 "states only: a wall above the saturation temperature (--T-wall), or a higher --rpm, "
                 "condenses less")
-    elif p.min() < 1.1 * tab.p_lo:
+    elif min(p.min(), p_on.min()) < 1.1 * tab.p_lo:
         hint = ("the chamber pressure falls below the table's lowest pressure (for CO2 just above its triple "
                 "point), by over-expansion or condensation on a cold wall: a higher --p, a fuller filling "
                 "(lower --rpm) or a warmer --T-wall keeps it higher")
-    elif p.max() > 0.9 * tab.p_hi:
+    elif max(p.max(), p_on.max()) > 0.9 * tab.p_hi:
         hint = "the machine compresses the fluid above the table's highest pressure: lower --p or --p-exhaust"
-    elif T.max() > 0.95 * tab.T_max:
+    elif max(T.max(), T_on.max()) > 0.95 * tab.T_max:
         hint = "the machine heats the fluid above the table's highest temperature: lower --T or --p"
     else:
         hint = "check the operating point (--p, --p-exhaust, --T) against these limits"
