@@ -137,11 +137,19 @@ def hot_close_factor(spec, vname: str, op) -> float:
     return, as the Wankel's apex seals grew and bound in steam (3.6), and a seat softened above its
     rating holds the plunger longer. Nitrogen at 303 K is below the rating: its delay is the cold one."""
     key = f"{vname}_hot_close_per_100K"
-    rated = spec.valves.get(vname, {}).get("rated_temperature_C")
-    if rated is None or key not in spec.calibration:
+    temps = _valve_temperatures(spec, vname, op) if key in spec.calibration else None
+    if temps is None:
         return 1.0
-    excess = valve_fluid_temperature(op) - (float(rated) + 273.15)
-    return 1.0 + spec.calibration[key].value * max(excess, 0.0) / 100.0
+    T, T_rated = temps
+    return 1.0 + spec.calibration[key].value * max(T - T_rated, 0.0) / 100.0
+
+
+def _valve_temperatures(spec, vname: str, op) -> tuple[float, float] | None:
+    """(the fluid's temperature the valve holds, :func:`valve_fluid_temperature`, its rated temperature)
+    [K] of valve ``vname``, or None if its file gives no ``rated_temperature_C``: what both effects of a
+    valve run above its rating (the seat leak, the late drop-out) compare."""
+    rated = spec.valves.get(vname, {}).get("rated_temperature_C")
+    return None if rated is None else (valve_fluid_temperature(op), float(rated) + 273.15)
 
 
 def hot_seat_leak_CA(spec, vname: str, op) -> tuple[float, dict]:
@@ -152,19 +160,20 @@ def hot_seat_leak_CA(spec, vname: str, op) -> tuple[float, dict]:
     Leak = Cd_seat x gap x pi x d_orifice (the seat circumference of the valve's own orifice)."""
     vd = spec.valves.get(vname, {})
     key = f"{vname}_hot_seat_gap_um"
-    rated = vd.get("rated_temperature_C")
-    if rated is None or key not in spec.calibration:
+    temps = _valve_temperatures(spec, vname, op) if key in spec.calibration else None
+    if temps is None:
         return 0.0, {}
     if not getattr(op, "leakage", True):
         return 0.0, {"disabled": "leakage switched off"}
-    T = valve_fluid_temperature(op)
+    T, T_rated = temps
     gap = spec.calibration[key].value * 1e-6
     ref = vd.get("reference_valve") or vname
     d = spec.calibration[f"{ref}_d_orifice_mm"].value * MM
     Cd_seat = float(vd.get("seat_Cd", VALVE_TOP["seat_Cd"].default))
-    hot = T > float(rated) + 273.15
+    hot = T > T_rated
     CA = Cd_seat * gap * math.pi * d if hot else 0.0
-    return CA, {"fluid_T_K": T, "rated_temperature_C": float(rated), "hot": hot, "seat_leak_CA_m2": CA}
+    return CA, {"fluid_T_K": T, "rated_temperature_C": float(vd["rated_temperature_C"]), "hot": hot,
+                "seat_leak_CA_m2": CA}
 
 
 def omega_of(op) -> float:
