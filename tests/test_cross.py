@@ -31,8 +31,16 @@ def test_series_left_with_nothing_to_fit_uses_starting_values():
     assert fit["values"] != spec.calibrated_values("solenoid")
 
 
-def test_cross_records_name_the_excluded_series():
-    recs = cross.cross_records(["counterflow"], max_evals=1, jobs=1)
+def test_cross_records_name_the_excluded_series(monkeypatch):
+    from expander_sim.executor import Executor
+    from expander_sim.validation import calibrate
+
+    def no_second_executor(*a, **k):
+        raise AssertionError("a fit opened its own executor beside the cross-validation's")
+
+    with Executor(jobs=1) as ex:  # the refits and the predictions on the caller's one executor
+        monkeypatch.setattr(calibrate, "Executor", no_second_executor)
+        recs = cross.cross_records(["counterflow"], max_evals=1, jobs=1, executor=ex)
     torque = [r for r in recs if r["quantity"] == "torque"]
     assert len(torque) == 10  # 5 steam + 5 nitrogen measured 10 bar points
     for r in torque:

@@ -169,13 +169,16 @@ def without_series(plan: dict, exclude: list[tuple[str, float]]) -> dict:
 
 def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int = 60,
               progress: Callable | None = None, write: bool = True, scheduler: str | None = None,
-              exclude: list[tuple[str, float]] | None = None, targets: str = "table") -> dict:
+              exclude: list[tuple[str, float]] | None = None, targets: str = "table",
+              executor: Executor | None = None) -> dict:
     """Fit the pair, write ``[calibrated.<inlet>]`` into the machine file (if ``write``), return a report.
 
     ``exclude`` leaves those series out of the fit (cross-validation; never written); ``targets`` chooses
     the measured quantities the torque is compared with (:func:`fit_points`). Each objective
     evaluation runs its points on ``jobs`` worker processes (``None``: all cores) or a dask ``scheduler``,
-    the same workers for every evaluation; the fit is the same whatever runs it. The jointly fitted valve
+    the same workers for every evaluation (or on ``executor``, a caller's open one, left open: a
+    cross-validation's many fits and its predictions share one pool); the fit is the same whatever runs
+    it. The jointly fitted valve
     values (``[calibrated]`` of the valve files, :mod:`.joint`) are held: this fits the pair's own."""
     spec = load_machine(machine)
     inlet = spec._check_inlet(inlet)
@@ -193,7 +196,7 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
         raise InputError("calibrate", f"{machine}/{inlet}", "series with measured points to fit")
     held = {k: v for k, v in spec.valve_calibrated_values().items() if k not in names}
     best = solve(names, lo, hi, x0, pts, lambda row, values: {**held, **values}, jobs=jobs, scheduler=scheduler,
-                 max_evals=max_evals, progress=progress)
+                 max_evals=max_evals, progress=progress, executor=executor)
     values = {n: float(v) for n, v in zip(names, best["x"])}
     report = {"machine": machine, "inlet": inlet, "parameters": values, "evaluations": best["evaluations"],
               "cost": best["cost"], "series": [f"{f}:{p:g}" for f, p in plan["series"]],
@@ -207,7 +210,8 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
 
 def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts: list[dict],
           run_params: Callable[[dict, dict], dict], jobs: int | None = None, scheduler: str | None = None,
-          max_evals: int = 60, progress: Callable | None = None, fit_line: bool = False) -> dict:
+          max_evals: int = 60, progress: Callable | None = None, fit_line: bool = False,
+          executor: Executor | None = None) -> dict:
     """Bounded soft-L1 least squares of the points ``pts`` over the parameters ``names`` (module docstring).
 
     ``run_params(row, values)`` gives the calibration overrides a point's run takes from the parameter
@@ -218,7 +222,8 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
     Returns the best values seen (``x``), their cost, simulated figures (``sims``) and the evaluations."""
     from scipy.optimize import least_squares  # noqa: PLC0415 - only the calibration needs it
 
-    ex = Executor(jobs=jobs, scheduler=scheduler, fluids=[p["row"]["fluid"] for p in pts])
+    own = executor is None
+    ex = Executor(jobs=jobs, scheduler=scheduler, fluids=[p["row"]["fluid"] for p in pts]) if own else executor
     n_eval = [0]
     best = {"cost": math.inf, "x": x0, "sims": None, "line_ua": None}
 
@@ -276,7 +281,8 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
     except _Budget:
         pass
     finally:
-        ex.close()
+        if own:
+            ex.close()
     return {**best, "evaluations": n_eval[0]}
 
 

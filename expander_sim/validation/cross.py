@@ -49,14 +49,14 @@ def pair_series(machine: str, inlet: str) -> list[tuple[str, float]]:
 
 
 def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None, max_evals: int, jobs: int | None,
-              scheduler: str | None, progress: Callable | None, targets: str = "table") -> dict:
+              scheduler: str | None, progress: Callable | None, targets: str = "table", executor=None) -> dict:
     """Parameter values that did not see ``excluded`` (None: a refit on the whole plan, the in-sample
     reference at the same budget) and how they were obtained."""
     plan = fit_plan(spec, inlet)
     names = plan["parameters"]
     if excluded is None:
         rep = calibrate(machine, inlet, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
-                        write=False, targets=targets)
+                        write=False, targets=targets, executor=executor)
         return {"values": rep["parameters"], "how": f"refit on {', '.join(rep['series'])} (in sample)",
                 "evaluations": rep["evaluations"], "cost": rep["cost"]}
     if excluded not in plan["series"] and excluded not in plan["torque_series"]:
@@ -68,7 +68,7 @@ def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None
         return {"values": {n: cal[n].value for n in names},
                 "how": "starting values (nothing left to fit)", "evaluations": 0}
     rep = calibrate(machine, inlet, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
-                    write=False, exclude=[excluded], targets=targets)
+                    write=False, exclude=[excluded], targets=targets, executor=executor)
     return {"values": rep["parameters"], "how": f"refit on {', '.join(rep['series'])}",
             "evaluations": rep["evaluations"], "cost": rep["cost"]}
 
@@ -89,10 +89,11 @@ def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jo
         spec = load_machine(machine)
         if inlet not in (spec.data.get("calibrate") or {}) or (plan is not None and plan.member(machine, inlet)):
             continue
-        shared = cross_fit(machine, spec, inlet, None, max_evals, jobs, scheduler, progress, targets) \
+        shared = cross_fit(machine, spec, inlet, None, max_evals, jobs, scheduler, progress, targets, executor) \
             if in_sample else None
         for fluid, p in pair_series(machine, inlet):
-            fit = shared or cross_fit(machine, spec, inlet, (fluid, p), max_evals, jobs, scheduler, progress, targets)
+            fit = shared or cross_fit(machine, spec, inlet, (fluid, p), max_evals, jobs, scheduler, progress, targets,
+                                      executor)
             out += series_records((machine, inlet, fluid, p), lambda row, f=fit: f["values"], fit, executor, in_sample)
     return out
 
@@ -130,7 +131,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
     shared = None
     if in_sample:
         rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
-                                    write=False)
+                                    write=False, executor=executor)
         shared = {"values": rep["parameters"], "how": "joint refit on every series (in sample)",
                   "evaluations": rep["evaluations"], "line_ua": rep["sqa_line_UA_W_K"]}
     out = []
@@ -142,7 +143,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
             fit = shared
             if fit is None:
                 rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals,
-                                            progress=progress, exclude=series)
+                                            progress=progress, exclude=series, executor=executor)
                 fit = {"values": rep["parameters"], "evaluations": rep["evaluations"],
                        "how": f"joint refit without {m.label}/{fluid}:{p:g}", "line_ua": rep["sqa_line_UA_W_K"]}
             out += series_records(series, lambda row, f=fit: run_params(row, f["values"]), fit, executor, in_sample)

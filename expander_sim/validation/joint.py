@@ -195,10 +195,12 @@ def run_params_for(plan: JointPlan, specs: Callable | None = None) -> Callable[[
 
 def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, scheduler: str | None = None,
                     max_evals: int = 120, progress: Callable | None = None, write: bool = True,
-                    exclude: tuple[str, str, str, float] | None = None, start: dict[str, float] | None = None) -> dict:
+                    exclude: tuple[str, str, str, float] | None = None, start: dict[str, float] | None = None,
+                    executor=None) -> dict:
     """Fit the joint plan from the files' starting values (or ``start``, joint name -> value, e.g. to
     continue a fit); write the values (if ``write`` and nothing is excluded) into the valve and machine
-    files; return the report."""
+    files; return the report. ``executor``: a caller's open one to run the evaluations on (else one of
+    ``jobs`` processes or on ``scheduler`` for this fit)."""
     plan = plan or load_plan()
     if plan is None:
         raise InputError("calibrate --joint", "validation_data/joint_fit.toml", "a joint calibration plan")
@@ -214,7 +216,7 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     if not pts:
         raise InputError("calibrate --joint", plan.path.name, "members with measured points to fit")
     best = solve(names, lo, hi, x0, pts, run_params_for(plan), jobs=jobs, scheduler=scheduler,
-                 max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0)
+                 max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0, executor=executor)
     values = {n: float(v) for n, v in zip(names, best["x"])}
     report = {"joint": True, "parameters": values, "evaluations": best["evaluations"], "cost": best["cost"],
               "sqa_line_UA_W_K": best["line_ua"],
