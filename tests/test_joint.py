@@ -126,3 +126,51 @@ def test_small_joint_fit_moves_inside_the_ranges(tmp_path):
     assert rep["evaluations"] == 4 and len(rep["points"]) == 5
     for n, v in rep["parameters"].items():
         assert pars[n].min <= v <= pars[n].max
+
+
+def _row(machine, fluid, rpm):
+    from expander_sim.validation import data
+
+    return next(r for r in data.load_torque(machine=machine, fluid=fluid, p_supply_bar=10.0, status="measured")
+                if r["rpm"] == rpm)
+
+
+def test_fit_evaluation_reuses_the_run_of_a_parameter_the_point_does_not_use():
+    # a nitrogen point's wall is imposed: the condensation coefficient does not enter its case, so its
+    # finite-difference column is the start's run itself (no solve); a parameter it uses is solved again
+    from expander_sim.validation.calibrate import _evaluate
+
+    row = _row("wankel", "nitrogen", 300)
+    base = _evaluate(("wankel", row, {"h_cond": 12000.0}))
+    again = _evaluate(("wankel", row, {"h_cond": 15000.0}, base["state"]))
+    assert again["state"].result is base["state"].result
+    moved = _evaluate(("wankel", row, {"h_cond": 12000.0, "side_gap_m": 3e-5}, base["state"]))
+    assert moved["state"].result is not base["state"].result and moved["torque"] != base["torque"]
+
+
+def test_warm_started_evaluation_settles_sooner_at_the_same_state():
+    # a steam point with its wall solved: from the run at nearby values it settles in fewer cycles than
+    # from the cold start, to the same cyclic state within the convergence tolerances
+    from expander_sim.validation.calibrate import _evaluate
+
+    row = _row("wankel", "steam", 300)
+    base = _evaluate(("wankel", row, {}))
+    moved = _evaluate(("wankel", row, {"side_gap_m": 2.4e-5}, base["state"]))
+    cold = _evaluate(("wankel", row, {"side_gap_m": 2.4e-5}))
+    assert moved["torque"] != base["torque"]
+    assert moved["torque"] == pytest.approx(cold["torque"], rel=2e-3)
+    assert moved["mass_flow"] == pytest.approx(cold["mass_flow"], rel=2e-3)
+    assert moved["state"].result.cycles < cold["state"].result.cycles
+
+
+def test_warm_started_fit_is_the_same_whatever_runs_it(tmp_path):
+    # each evaluation starts from the best evaluation's end states, carried with the tasks: one process
+    # or two give the same fit, bit for bit
+    p = tmp_path / "joint_fit.toml"
+    p.write_text('targets = "measured"\n[valves.solenoid]\nparameters = ["k_close_delay"]\n'
+                 '[machines.counterflow]\nparameters = ["clearance_cc"]\n'
+                 '[[members]]\npair = "counterflow/solenoid"\nfit = ["steam:10"]\n')
+    plan = joint.load_plan(p)
+    one = joint.calibrate_joint(plan, jobs=1, max_evals=5, write=False)
+    two = joint.calibrate_joint(plan, jobs=2, max_evals=5, write=False)
+    assert one["parameters"] == two["parameters"] and one["cost"] == two["cost"]

@@ -27,7 +27,7 @@ from ..executor import Executor
 from ..machine import load_machine
 from . import data
 from . import sqa_line
-from .compare import run_figures, simulate, with_line, worker_spec
+from .compare import run_figures, simulate_state, with_line, worker_spec
 
 TORQUE_FLOOR_NM = 0.1  # transducer lower limit (thesis Table 3-1: 0.1 N m to 20 N m)
 ROBUST_SCALE = 0.05    # soft-L1 loss scale: the +-5 % gate
@@ -145,15 +145,24 @@ def fit_points(machine: str, inlet: str, series: list[tuple[str, float]], mass_f
 
 
 def _evaluate(args) -> dict | None:
-    """The figures a fit point can compare, of one row at ``params`` (None: the run failed)."""
-    machine, row, params = args
-    try:
-        res = simulate(row, spec=worker_spec(machine), params=params, calibrated=False)
-    except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
+    """The figures a fit point can compare, of one row at ``params`` (None: the run failed), and its end
+    state (``"state"``). ``start`` (optional fourth item): the point's run at the fit's best values so far
+    (an api.RunState): the run starts from its end state, or is that run when its case is the same (a
+    finite-difference step of a parameter this point does not use); a run that fails from it is tried
+    again from the cold start."""
+    machine, row, params, *start = args
+    state = None
+    for st in ([start[0]] if start and start[0] is not None else []) + [None]:
+        try:
+            res, state = simulate_state(row, spec=worker_spec(machine), params=params, calibrated=False, start=st)
+            break
+        except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
+            res = None
+    if res is None:
         return None
     fig = run_figures(res)  # the SQA's reading, the machine's own dryness and the line's k, as validate has them
     return {"torque": res.torque_indicated_Nm, "torque_brake": res.torque_brake_Nm, "mass_flow": res.mass_flow_kg_s,
-            **{q: fig[q] for q in ("exhaust_quality", "exhaust_quality_machine", "sqa_dx_per_ua")}}
+            **{q: fig[q] for q in ("exhaust_quality", "exhaust_quality_machine", "sqa_dx_per_ua")}, "state": state}
 
 
 def condition_key(r: dict) -> tuple:
@@ -234,10 +243,17 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
     # one run per operating point: a point's p-V and brake torques, mass flow and dryness share it
     uniq = list({condition_key(p["row"]): p["row"] for p in pts}.items())
     slot = {k: i for i, (k, _r) in enumerate(uniq)}
+    # each point's run at the best values so far: every later evaluation starts there. A trust-region
+    # step and the finite-difference columns are taken about the best point, so a point settles from a
+    # nearby cyclic state in a few cycles, and a column of a parameter it does not use is that same run
+    # (api.case_digest) at no cost. Carried with the tasks, so the fit is the same whatever runs it.
+    starts: list = [None] * len(uniq)
 
     def residuals(z):
         values, x = to_values(z)
-        runs = ex.map(_evaluate, [(r["machine"], r, run_params(r, values)) for _k, r in uniq])
+        runs = ex.map(_evaluate, [(r["machine"], r, run_params(r, values), starts[i])
+                                  for i, (_k, r) in enumerate(uniq)])
+        states = [None if run is None else run.pop("state") for run in runs]
         ua = line_ua(runs) if fit_line else None
         sims = []
         for p in pts:
@@ -253,6 +269,7 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
         cost = float(np.sum(2.0 * f2 * (np.sqrt(1.0 + r ** 2 / f2) - 1.0)))
         if cost < best["cost"]:
             best.update(cost=cost, x=x, sims=sims, line_ua=ua)
+            starts[:] = [s if s is not None else old for s, old in zip(states, starts)]
         if progress:
             progress(n_eval[0], cost, values)
         if n_eval[0] >= max_evals:
