@@ -29,7 +29,8 @@ def add_commands(sub) -> None:
                    help="cross-validation: each 10 bar series predicted by a fit that left it out")
     v.add_argument("--max-evals", type=int, default=20,
                    help="objective evaluations of each --cross refit (default 20, a quick look; the joint refits "
-                        "of validation_data/joint_fit.toml need about 100 to settle, ~6 min each on 2 cores)")
+                        "of validation_data/joint_fit.toml stop on their tolerance after about 140, ~3.5 min each "
+                        "on 2 cores)")
     _add_targets(v, "torque targets of the --cross refits")
     v.add_argument("--in-sample", action="store_true",
                    help="with --cross: one refit per pair on all its series predicts them all (the reference)")
@@ -171,8 +172,12 @@ def cmd_cross(a: argparse.Namespace) -> int:
     for k, v in s["series"].items():
         fit = fits[k]
         print(f"  {k:<32} {v['within']}/{v['n']} within 5 %, median |error| {100 * v['median_abs']:.1f} %;  "
-              f"{fit['how']} ({fit['evaluations']} evaluations): "
+              f"{fit['how']} ({fit['evaluations']} evaluations{', budget spent' if fit.get('stopped') == 'budget' else ''}): "
               + " ".join(f"{n}={x:.4g}" for n, x in fit["parameters"].items()))
+    spent = sum(f.get("stopped") == "budget" for f in fits.values())
+    if spent:
+        print(f"  {spent} of {len(fits)} refits stopped on their budget of {a.max_evals} evaluations, not on their "
+              "tolerance: their values, and these errors, depend on the path each fit took (raise --max-evals)")
     if s["n"]:
         print(f"\n{'in-sample (same budget)' if a.in_sample else 'cross-validated'} median |error|: {100 * s['median_abs']:.1f} % over {s['n']} measured 10 bar torques "
               f"({s['within']} within 5 %); {100 * s['median_abs_gt_points']:.1f} % over the {s['n_gt']} with a "
@@ -273,7 +278,7 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
                             f"cost {cost:.4f} " + " ".join(f"{k}={v:.4g}" for k, v in params.items())),
                         write=not a.dry_run, targets=a.targets)
     print(f"{rep['machine']} / {rep['inlet']}: fitted on {', '.join(rep['series'])}; cost {rep['cost']:.4g} "
-          f"after {rep['evaluations']} evaluations")
+          f"after {rep['evaluations']} evaluations" + (" (budget spent: not converged)" if rep["stopped"] == "budget" else ""))
     for k, v in rep["parameters"].items():
         print(f"  {k} = {v:.6g}")
     for w in bound_warnings(load_machine(rep["machine"]), rep["inlet"], rep["parameters"], bound_fraction()):
@@ -297,7 +302,7 @@ def cmd_calibrate_joint(a: argparse.Namespace) -> int:
         rep = calibrate_joint(plan, jobs=a.jobs, scheduler=a.scheduler, max_evals=n, write=not a.dry_run,
                               progress=lambda i, cost, params: bar.update(f"cost {cost:.4f}"))
     print(f"joint fit of {', '.join(rep['members'])}: cost {rep['cost']:.4g} after {rep['evaluations']} evaluations "
-          f"(targets {rep['targets']})")
+          f"(targets {rep['targets']})" + (", budget spent: not converged" if rep["stopped"] == "budget" else ""))
     for k, v in rep["parameters"].items():
         print(f"  {k} = {v:.6g}")
     for w in joint_bound_warnings(plan, rep["parameters"], bound_fraction()):

@@ -45,6 +45,7 @@ def test_cross_records_name_the_excluded_series(monkeypatch):
     assert len(torque) == 10  # 5 steam + 5 nitrogen measured 10 bar points
     for r in torque:
         assert r["excluded_series"] == f"counterflow/solenoid/{r['fluid']}:10"
+        assert r["cross_fit"]["stopped"] == "budget"  # one evaluation each: said, not passed off as converged
         assert r["status"] == "measured" and r["torque_sim_Nm"] is not None
         assert r["error_sim"] == pytest.approx((r["torque_sim_Nm"] - r["torque_measured_Nm"])
                                                / abs(r["torque_measured_Nm"]))

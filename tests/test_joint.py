@@ -174,3 +174,24 @@ def test_warm_started_fit_is_the_same_whatever_runs_it(tmp_path):
     one = joint.calibrate_joint(plan, jobs=1, max_evals=5, write=False)
     two = joint.calibrate_joint(plan, jobs=2, max_evals=5, write=False)
     assert one["parameters"] == two["parameters"] and one["cost"] == two["cost"]
+
+
+def test_fit_says_whether_it_converged_or_spent_its_budget(monkeypatch):
+    import numpy as np
+
+    from expander_sim.validation import calibrate
+
+    row = {"machine": "m", "inlet": "i", "fluid": "nitrogen", "p_supply_bar": 10.0, "rpm": 300}
+
+    def linear_point(args):  # a point whose torque is 0.2 + a: the fit's answer is a = 0.3
+        _machine, _row, params, *_start = args
+        return {"torque": 0.2 + params["a"], "state": None}
+
+    monkeypatch.setattr(calibrate, "_evaluate", linear_point)
+    pts = [{"kind": "torque", "row": row, "meas": 0.5, "scale": 0.5, "weight": 1.0}]
+    lo, hi, x0 = np.array([0.0]), np.array([1.0]), np.array([0.1])
+    done = calibrate.solve(["a"], lo, hi, x0, pts, lambda r, v: v, jobs=1, max_evals=50)
+    assert done["stopped"] == "tolerance" and done["evaluations"] < 50
+    assert done["x"][0] == pytest.approx(0.3, abs=1e-3)
+    short = calibrate.solve(["a"], lo, hi, x0, pts, lambda r, v: v, jobs=1, max_evals=2)
+    assert short["stopped"] == "budget" and short["evaluations"] == 2

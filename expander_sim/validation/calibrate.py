@@ -208,7 +208,7 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
                  max_evals=max_evals, progress=progress, executor=executor)
     values = {n: float(v) for n, v in zip(names, best["x"])}
     report = {"machine": machine, "inlet": inlet, "parameters": values, "evaluations": best["evaluations"],
-              "cost": best["cost"], "series": [f"{f}:{p:g}" for f, p in plan["series"]],
+              "stopped": best["stopped"], "cost": best["cost"], "series": [f"{f}:{p:g}" for f, p in plan["series"]],
               "torque_series": [f"{f}:{p:g}" for f, p in plan["torque_series"]],
               "mass_flow_weight": plan["mass_flow_weight"], "targets": targets,
               "points": report_points(pts, best["sims"])}
@@ -228,13 +228,15 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
     evaluation runs every distinct operating point once, on ``jobs`` workers or a dask ``scheduler``.
     ``fit_line``: the exhaust line's UA (:mod:`.sqa_line`) is fitted too, profiled out of the dryness points
     in closed form at each evaluation (it enters nothing else), and returned as ``line_ua``.
-    Returns the best values seen (``x``), their cost, simulated figures (``sims``) and the evaluations."""
+    Returns the best values seen (``x``), their cost, simulated figures (``sims``), the evaluations and why
+    the fit stopped (``stopped``: "tolerance", least_squares' own test, or "budget", ``max_evals`` spent:
+    then the values depend on the path the fit took, not only on the data)."""
     from scipy.optimize import least_squares  # noqa: PLC0415 - only the calibration needs it
 
     own = executor is None
     ex = Executor(jobs=jobs, scheduler=scheduler, fluids=[p["row"]["fluid"] for p in pts]) if own else executor
     n_eval = [0]
-    best = {"cost": math.inf, "x": x0, "sims": None, "line_ua": None}
+    best = {"cost": math.inf, "x": x0, "sims": None, "line_ua": None, "stopped": "tolerance"}
 
     def to_values(z):
         x = lo + np.clip(z, 0.0, 1.0) * (hi - lo)
@@ -296,7 +298,7 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
         least_squares(residuals, z0, bounds=(0.0, 1.0), diff_step=0.03, x_scale=1.0, xtol=1e-3,
                       ftol=1e-4, max_nfev=max_evals, loss="soft_l1", f_scale=ROBUST_SCALE)
     except _Budget:
-        pass
+        best["stopped"] = "budget"
     finally:
         if own:
             ex.close()

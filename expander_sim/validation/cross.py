@@ -58,7 +58,7 @@ def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None
         rep = calibrate(machine, inlet, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
                         write=False, targets=targets, executor=executor)
         return {"values": rep["parameters"], "how": f"refit on {', '.join(rep['series'])} (in sample)",
-                "evaluations": rep["evaluations"], "cost": rep["cost"]}
+                "evaluations": rep["evaluations"], "stopped": rep["stopped"], "cost": rep["cost"]}
     if excluded not in plan["series"] and excluded not in plan["torque_series"]:
         vals = {q["name"]: q["x"] for q in fitted_parameters(spec, inlet)}
         return {"values": vals, "how": "calibrated values (the plan never fitted this series)", "evaluations": 0}
@@ -70,7 +70,7 @@ def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None
     rep = calibrate(machine, inlet, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
                     write=False, exclude=[excluded], targets=targets, executor=executor)
     return {"values": rep["parameters"], "how": f"refit on {', '.join(rep['series'])}",
-            "evaluations": rep["evaluations"], "cost": rep["cost"]}
+            "evaluations": rep["evaluations"], "stopped": rep["stopped"], "cost": rep["cost"]}
 
 
 def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jobs: int | None = None,
@@ -118,7 +118,8 @@ def series_records(series: tuple[str, str, str, float], run_params: Callable[[di
             + compare.dryness_records(pred=pred, machines=[machine]))
     label = f"{machine}/{inlet}/{fluid}:{p:g}"
     return [{**r, "excluded_series": "none" if in_sample else label, "series": label,
-             "cross_fit": {"how": fit["how"], "evaluations": fit["evaluations"], "parameters": fit["values"],
+             "cross_fit": {"how": fit["how"], "evaluations": fit["evaluations"], "stopped": fit.get("stopped"),
+                           "parameters": fit["values"],
                            "sqa_line_UA_W_K": fit.get("line_ua")}}
             for r in recs if in_series(r)]
 
@@ -133,7 +134,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
         rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
                                     write=False, executor=executor)
         shared = {"values": rep["parameters"], "how": "joint refit on every series (in sample)",
-                  "evaluations": rep["evaluations"], "line_ua": rep["sqa_line_UA_W_K"]}
+                  "evaluations": rep["evaluations"], "stopped": rep["stopped"], "line_ua": rep["sqa_line_UA_W_K"]}
     out = []
     for m in plan.members:
         if machines and m.machine not in machines:
@@ -144,7 +145,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
             if fit is None:
                 rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals,
                                             progress=progress, exclude=series, executor=executor)
-                fit = {"values": rep["parameters"], "evaluations": rep["evaluations"],
+                fit = {"values": rep["parameters"], "evaluations": rep["evaluations"], "stopped": rep["stopped"],
                        "how": f"joint refit without {m.label}/{fluid}:{p:g}", "line_ua": rep["sqa_line_UA_W_K"]}
             out += series_records(series, lambda row, f=fit: run_params(row, f["values"]), fit, executor, in_sample)
     return out

@@ -218,7 +218,8 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     best = solve(names, lo, hi, x0, pts, run_params_for(plan), jobs=jobs, scheduler=scheduler,
                  max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0, executor=executor)
     values = {n: float(v) for n, v in zip(names, best["x"])}
-    report = {"joint": True, "parameters": values, "evaluations": best["evaluations"], "cost": best["cost"],
+    report = {"joint": True, "parameters": values, "evaluations": best["evaluations"], "stopped": best["stopped"],
+              "cost": best["cost"],
               "sqa_line_UA_W_K": best["line_ua"],
               "members": [m.label for m in plan.members], "targets": plan.targets,
               "series": [f"{m.label}:{f}:{p:g}" for m in plan.members for f, p in m.series],
