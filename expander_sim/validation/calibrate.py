@@ -187,8 +187,8 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
     evaluation runs its points on ``jobs`` worker processes (``None``: all cores) or a dask ``scheduler``,
     the same workers for every evaluation (or on ``executor``, a caller's open one, left open: a
     cross-validation's many fits and its predictions share one pool); the fit is the same whatever runs
-    it. The jointly fitted valve
-    values (``[calibrated]`` of the valve files, :mod:`.joint`) are held: this fits the pair's own."""
+    it. The jointly fitted valve values (``[calibrated]`` of the valve files, :mod:`.joint`) are held:
+    this fits the pair's own."""
     spec = load_machine(machine)
     inlet = spec._check_inlet(inlet)
     plan = fit_plan(spec, inlet)
