@@ -198,12 +198,12 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     ``start``/``exhaust_start``: the first guess (default: the thesis timing of the point; a None edge
     of ``exhaust_start`` keeps the table's).
     """
-    from ..api import run_case
+    from ..api import run_case_state
 
     if objective not in OBJECTIVES:
         raise InputError("objective", objective, " or ".join(OBJECTIVES))
     spec = geometry if isinstance(geometry, MachineSpec) else load_machine(geometry)
-    base = run_case(geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=inlet, **case)
+    base, base_state = run_case_state(geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=inlet, **case)
     o0, c0 = inlet_timing(base.timing)
     if o0 is None:
         raise InputError("geometry", spec.name, "a machine whose inlet is a commanded valve (solenoid, "
@@ -240,10 +240,20 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     if base.wall_balance_solves is not None and case.get("T_wall") is None and case.get("wall") != "fixed":
         search["T_wall"] = base.T_wall_K
     cache: dict[tuple, tuple[float, object]] = {}
+    # every run starts from a nearby converged one (the best evaluation's so far, the baseline's before it):
+    # a timing a few degrees away settles in fewer cycles than from the cold start, to the same cyclic state
+    # within the convergence tolerances; the search is serial, so its starts do not depend on what runs it
+    near = {"state": base_state, "value": -math.inf}
 
-    def run_at(x, kw: dict):
-        return run_case(geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=base.inlet,
-                        **dict(zip(names, (float(v) for v in x))), **kw)
+    def run_at(x, kw: dict, start=None):
+        kw = dict(geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=base.inlet,
+                  **dict(zip(names, (float(v) for v in x))), **kw)
+        try:
+            return run_case_state(start=start, **kw)
+        except SolverError:
+            if start is None:
+                raise
+            return run_case_state(**kw)  # from the cold start, as without a nearby run
 
     def evaluate(x) -> tuple[float, object]:
         key = tuple(round(float(v), 3) for v in x)
@@ -252,8 +262,10 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
                 cache[key] = (-math.inf, None)
             else:
                 try:
-                    r = run_at(key, search)
+                    r, state = run_at(key, search, near["state"])
                     cache[key] = (objective_value(r, objective), r)
+                    if cache[key][0] > near["value"]:
+                        near.update(state=state, value=cache[key][0])
                 except SolverError:
                     cache[key] = (-math.inf, None)
         return cache[key]
@@ -284,14 +296,14 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     evaluations = sum(1 for v in cache.values() if v[1] is not None) + 1
     base_v = objective_value(base, objective)
     best_r = base
-    if search != case and best_key != k0:
+    if best_key != k0:
+        # the optimum run again from the cold start, with the machine's own wall model: the answer reported
+        # is the one `expsim run` gives at these angles, bit for bit (the search's runs started nearby)
         try:
-            best_r = run_at(best_key, case)   # the optimum with the machine's own wall model
+            best_r, _ = run_at(best_key, case)
             evaluations += 1
         except SolverError:
             best_r = base
-    elif best_key != k0:
-        best_r = cache[best_key][1]
     best_v = objective_value(best_r, objective)
     if best_v < base_v:   # never worse than the thesis timing
         best_key, best_r, best_v = k0, base, base_v
@@ -302,7 +314,7 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
                 x = list(best_key)
                 x[i] += sgn * flat_deg
                 try:
-                    v = objective_value(run_at(x, case), objective) if feasible(x) else None
+                    v = objective_value(run_at(x, case)[0], objective) if feasible(x) else None
                 except SolverError:
                     v = None
                 flat.append({**dict(zip(names, x)), "objective_value": v})
