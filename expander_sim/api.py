@@ -22,8 +22,8 @@ from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
 from .solver.first_run import start_background_compile
 
-__all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_state",
-           "sweep"]
+__all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_near",
+           "run_case_state", "sweep"]
 
 
 def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 10e5, rpm: float = 600.0,
@@ -148,6 +148,18 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
         torque_f = friction_of(res)
     result = make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance)
     return result, RunState(WarmStart.of(res, T_w if case.wall_solved else None), digest, result)
+
+
+def run_case_near(start: RunState | None, **case_kw) -> tuple[Result, RunState]:
+    """:func:`run_case_state` from ``start``, the run of a nearby case, for a search that moves a little at a
+    time (a fit's evaluations, a timing search); a solve that fails from there is tried again from the cold
+    start, so that a start can cost a search time but never a point a cold run would have solved."""
+    if start is None:
+        return run_case_state(**case_kw)
+    try:
+        return run_case_state(start=start, **case_kw)
+    except SolverError:
+        return run_case_state(**case_kw)
 
 
 def _sweep_point(kw: dict) -> dict | SolverError:

@@ -198,7 +198,7 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     ``start``/``exhaust_start``: the first guess (default: the thesis timing of the point; a None edge
     of ``exhaust_start`` keeps the table's).
     """
-    from ..api import run_case_state
+    from ..api import run_case_near, run_case_state
 
     if objective not in OBJECTIVES:
         raise InputError("objective", objective, " or ".join(OBJECTIVES))
@@ -246,14 +246,8 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     near = {"state": base_state, "value": -math.inf}
 
     def run_at(x, kw: dict, start=None):
-        kw = dict(geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=base.inlet,
-                  **dict(zip(names, (float(v) for v in x))), **kw)
-        try:
-            return run_case_state(start=start, **kw)
-        except SolverError:
-            if start is None:
-                raise
-            return run_case_state(**kw)  # from the cold start, as without a nearby run
+        return run_case_near(start, geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=base.inlet,
+                             **dict(zip(names, (float(v) for v in x))), **kw)
 
     def evaluate(x) -> tuple[float, object]:
         key = tuple(round(float(v), 3) for v in x)

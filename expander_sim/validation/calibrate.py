@@ -151,14 +151,10 @@ def _evaluate(args) -> dict | None:
     finite-difference step of a parameter this point does not use); a run that fails from it is tried
     again from the cold start."""
     machine, row, params, *start = args
-    state = None
-    for st in ([start[0]] if start and start[0] is not None else []) + [None]:
-        try:
-            res, state = simulate_state(row, spec=worker_spec(machine), params=params, calibrated=False, start=st)
-            break
-        except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
-            res = None
-    if res is None:
+    try:
+        res, state = simulate_state(row, spec=worker_spec(machine), params=params, calibrated=False,
+                                    start=start[0] if start else None, retry_cold=True)
+    except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
         return None
     fig = run_figures(res)  # the SQA's reading, the machine's own dryness and the line's k, as validate has them
     return {"torque": res.torque_indicated_Nm, "torque_brake": res.torque_brake_Nm, "mass_flow": res.mass_flow_kg_s,

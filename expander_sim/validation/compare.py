@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Iterable
 
-from ..api import Result, RunState, run_case_state
+from ..api import Result, RunState, run_case_near, run_case_state
 from ..errors import InputError
 from ..fluids import get_fluid
 from ..losses.wall_balance import T_AMBIENT_DEFAULT_K
@@ -43,8 +43,9 @@ def simulate(row: dict, spec=None, params: dict | None = None, settings: SolverS
 
 def simulate_state(row: dict, spec=None, params: dict | None = None, settings: SolverSettings | None = None,
                    traces: bool = False, calibrated: bool = True, p_supply_bar: float | None = None,
-                   start: RunState | None = None) -> tuple[Result, RunState]:
-    """:func:`simulate` from ``start`` (a nearby run's end state, or the cold start), with its end state."""
+                   start: RunState | None = None, retry_cold: bool = False) -> tuple[Result, RunState]:
+    """:func:`simulate` from ``start`` (a nearby run's end state, or the cold start), with its end state;
+    ``retry_cold``: a solve that fails from ``start`` is tried again from the cold start (api.run_case_near)."""
     kw = series_conditions(row["machine"], row["inlet"], row["fluid"], row["p_supply_bar"])
     if row.get("T_wall_hold_K") is not None:  # a wall solved elsewhere, held here (intervals.py's steps)
         kw = {k: v for k, v in kw.items() if k not in ("wall", "T_ambient")}
@@ -53,6 +54,9 @@ def simulate_state(row: dict, spec=None, params: dict | None = None, settings: S
         kw["p_supply"] = p_supply_bar * 1e5
     if spec is not None:
         kw["geometry"] = spec
+    if retry_cold:
+        return run_case_near(start, rpm=float(row["rpm"]), params=params, settings=settings, traces=traces,
+                             calibrated=calibrated, **kw)
     return run_case_state(rpm=float(row["rpm"]), params=params, settings=settings, traces=traces,
                           calibrated=calibrated, start=start, **kw)
 

@@ -48,6 +48,13 @@ def pair_series(machine: str, inlet: str) -> list[tuple[str, float]]:
     return out
 
 
+def _refit(rep: dict, how: str) -> dict:
+    """A refit's report as the fit a series is predicted by: its values, how they were obtained, its
+    evaluations, why it stopped, its cost and (a joint fit's) the exhaust line's UA."""
+    return {"values": rep["parameters"], "how": how, "evaluations": rep["evaluations"], "stopped": rep["stopped"],
+            "cost": rep["cost"], "line_ua": rep.get("sqa_line_UA_W_K")}
+
+
 def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None, max_evals: int, jobs: int | None,
               scheduler: str | None, progress: Callable | None, targets: str = "table", executor=None) -> dict:
     """Parameter values that did not see ``excluded`` (None: a refit on the whole plan, the in-sample
@@ -57,8 +64,7 @@ def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None
     if excluded is None:
         rep = calibrate(machine, inlet, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
                         write=False, targets=targets, executor=executor)
-        return {"values": rep["parameters"], "how": f"refit on {', '.join(rep['series'])} (in sample)",
-                "evaluations": rep["evaluations"], "stopped": rep["stopped"], "cost": rep["cost"]}
+        return _refit(rep, f"refit on {', '.join(rep['series'])} (in sample)")
     if excluded not in plan["series"] and excluded not in plan["torque_series"]:
         vals = {q["name"]: q["x"] for q in fitted_parameters(spec, inlet)}
         return {"values": vals, "how": "calibrated values (the plan never fitted this series)", "evaluations": 0}
@@ -69,8 +75,7 @@ def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None
                 "how": "starting values (nothing left to fit)", "evaluations": 0}
     rep = calibrate(machine, inlet, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
                     write=False, exclude=[excluded], targets=targets, executor=executor)
-    return {"values": rep["parameters"], "how": f"refit on {', '.join(rep['series'])}",
-            "evaluations": rep["evaluations"], "stopped": rep["stopped"], "cost": rep["cost"]}
+    return _refit(rep, f"refit on {', '.join(rep['series'])}")
 
 
 def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jobs: int | None = None,
@@ -133,8 +138,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
     if in_sample:
         rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
                                     write=False, executor=executor)
-        shared = {"values": rep["parameters"], "how": "joint refit on every series (in sample)",
-                  "evaluations": rep["evaluations"], "stopped": rep["stopped"], "line_ua": rep["sqa_line_UA_W_K"]}
+        shared = _refit(rep, "joint refit on every series (in sample)")
     out = []
     for m in plan.members:
         if machines and m.machine not in machines:
@@ -145,8 +149,7 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
             if fit is None:
                 rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals,
                                             progress=progress, exclude=series, executor=executor)
-                fit = {"values": rep["parameters"], "evaluations": rep["evaluations"], "stopped": rep["stopped"],
-                       "how": f"joint refit without {m.label}/{fluid}:{p:g}", "line_ua": rep["sqa_line_UA_W_K"]}
+                fit = _refit(rep, f"joint refit without {m.label}/{fluid}:{p:g}")
             out += series_records(series, lambda row, f=fit: run_params(row, f["values"]), fit, executor, in_sample)
     return out
 

@@ -87,9 +87,8 @@ class Wankel(Builder):
         # solenoid configuration cannot reach the 1.1-1.9 times the port's torque it measured (Tables 3-5, 3-7)
         feed_CA = None
         P = spec.params()
-        d_feed = P.num("geometry", "port_feed_d_mm") * MM
-        if inlet == "solenoid" and P.num("geometry", "solenoid_feed_d_mm") > 0:
-            d_feed = P.num("geometry", "solenoid_feed_d_mm") * MM
+        d_sol = P.num("geometry", "solenoid_feed_d_mm") if inlet == "solenoid" else 0.0
+        d_feed = (d_sol if d_sol > 0 else P.num("geometry", "port_feed_d_mm")) * MM
         if d_feed > 0:
             feed_CA = P.num("geometry", "port_feed_Cd") \
                 * 0.25 * math.pi * d_feed ** 2
