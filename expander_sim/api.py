@@ -15,6 +15,7 @@ import numpy as np
 
 from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, with_wall
 from .errors import InputError, SolverError
+from .fluids.transport import latent_heat
 from .losses.friction import friction_torque
 from .losses.wall_balance import balance_wall
 from .machine import MachineSpec, load_machine
@@ -142,7 +143,7 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
         if start is not None and start.warm.T_wall is not None:
             T_w = start.warm.T_wall
         T_w, res, torque_f, balance = balance_wall(solve_at, friction_of, case.spec.data, case.mach.omega, T_w,
-                                                   sup.T, T_ambient)
+                                                   sup.T, T_ambient, latent_heat(case.fluid, T_w))
     else:
         res = solve_at(T_w)
         torque_f = friction_of(res)

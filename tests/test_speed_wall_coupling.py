@@ -12,29 +12,30 @@ import pytest
 from expander_sim.losses import wall_balance as wb
 
 
-def _lagged_machine(r_settled, lag):
-    """A fake cycle map: the first cycle after a wall-temperature change is off its settled residual by
-    ``lag`` (T_new - T_old) [W] (the film left from the old wall), every later cycle is settled."""
-    state = {"T_prev": None, "T_run": None}
+def _film_machine(r_settled, stored_W, seen):
+    """A fake cycle map: the first cycle after a wall-temperature change passes ``stored_W`` (T_new -
+    T_old) [W] of latent heat through the wall on top of its settled residual (the film left from the old
+    wall condensing or evaporating) and reports ``seen`` times that as its film storage; every later
+    cycle is periodic. ``mass_balance_rel`` is off on the first cycle, as a real one's is."""
+    state = {"T_run": None}
 
     def cycle_at(T):
         first = state["T_run"] is not None and T != state["T_run"]
-        r = r_settled(T) + (lag * (T - state["T_run"]) if first else 0.0)
+        extra = stored_W * (T - state["T_run"]) if first else 0.0
         state["T_run"] = T
-        return SimpleNamespace(q=r, change=1e-6 if state["T_prev"] is not None else math.inf)
+        return SimpleNamespace(q=r_settled(T) + extra, storage=seen * extra,
+                               mass_balance_rel=5e-3 if first else 1e-7, change=1e-6)
 
-    return cycle_at, state
+    return cycle_at
 
 
-def _drive(coupled, cycle_at, state, max_cycles=40):
+def _drive(coupled, cycle_at, max_cycles=40):
     """What solve_cycles does with its on_cycle: a cycle at the wall's temperature, the wall's answer
     applied to the next; converged on an accepted cycle settled at an unchanged temperature."""
     T = coupled.T_cycle
     prev_same = False
     for n in range(1, max_cycles + 1):
-        cyc = cycle_at(T)
-        state["T_prev"] = T
-        T_next, ok = coupled(cyc)
+        T_next, ok = coupled(cycle_at(T))
         if T_next is None and ok and prev_same:
             return T, n
         prev_same = T_next is None
@@ -42,27 +43,69 @@ def _drive(coupled, cycle_at, state, max_cycles=40):
     raise AssertionError("no convergence")
 
 
-@pytest.mark.parametrize("lag", [0.0, -1.3, 0.8])
-def test_cycle_wall_balance_closes_a_lagged_balance(lag):
-    # settled residual r(T) = 40 - 3 (T - 415) - 0.02 (T - 415)^2 [W]; root near 427.3 K
-    def r_settled(T):
-        return 40.0 - 3.0 * (T - 415.0) - 0.02 * (T - 415.0) ** 2
+def _knee(T):
+    # steep where the wall condenses, flat above: r = 40 - 3 (T - 415) - 0.02 (T - 415)^2 [W] up to 425 K
+    # (8 W there), then falling at 0.5 W/K: the root is 441 K
+    return (40.0 - 3.0 * (T - 415.0) - 0.02 * (T - 415.0) ** 2) if T < 425.0 else 8.0 - 0.5 * (T - 425.0)
 
-    cycle_at, state = _lagged_machine(r_settled, lag)
+
+@pytest.mark.parametrize("stored", [0.0, -1.3, -4.0, 2.0])
+@pytest.mark.parametrize("seen", [1.0, 0.5, 0.0])
+def test_cycle_wall_balance_closes_on_a_film_lagged_knee(stored, seen):
+    # whether the film storage is priced fully (seen 1), half (the gas carries the rest) or not at all: the
+    # balance closes on a periodic cycle, at the knee's root, in a bounded number of cycles (poor
+    # estimates are found out and each step then waits for its second cycle)
+    cycle_at = _film_machine(_knee, stored, seen)
     coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=415.0, T_lo=253.0,
-                                  T_hi=493.0, tol_W=0.05, rel_tol=0.0)
-    T, cycles = _drive(coupled, cycle_at, state)
-    assert abs(r_settled(T)) <= 0.05  # the accepted cycle is a settled one
+                                  T_hi=493.0, storage_W=lambda c: c.storage, tol_W=0.05, rel_tol=0.0)
+    T, cycles = _drive(coupled, cycle_at)
+    assert abs(_knee(T)) <= 0.05 and T == pytest.approx(441.0, abs=0.1)
     sol = coupled.balance(None)
     assert sol is not None and sol.T_wall_K == T and abs(sol.residual_W) <= 0.05
-    assert cycles <= 12
+    assert cycles <= (9 if seen == 1.0 or stored == 0.0 else 18)
+
+
+def test_film_storage_is_one_cycle_per_step():
+    # priced exactly, a step's first cycle tells its settled residual: the same steps as with no lag at all
+    counts = []
+    for stored in (0.0, -4.0):
+        coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=415.0, T_lo=253.0,
+                                      T_hi=493.0, storage_W=lambda c: c.storage, tol_W=0.05, rel_tol=0.0)
+        counts.append(_drive(coupled, _film_machine(_knee, stored, 1.0))[1])
+    assert counts[0] == counts[1]
 
 
 def test_cycle_wall_balance_reports_nothing_unclosed():
     coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=400.0, T_lo=300.0,
                                   T_hi=500.0, tol_W=0.01, rel_tol=0.0)
-    T_next, ok = coupled(SimpleNamespace(q=5.0, change=math.inf))
+    T_next, ok = coupled(SimpleNamespace(q=5.0, change=math.inf, mass_balance_rel=0.0))
     assert T_next is None and not ok and coupled.balance(None) is None
+
+
+def test_film_storage_prices_a_real_step():
+    # the headline Wankel at 300 rpm settled at 425 K, then one cycle at 432 K: the residual less the
+    # latent heat of the film it lost is nearer the settled residual at 432 K than the cycle's own
+    from expander_sim.assemble import assemble, with_wall
+    from expander_sim.fluids.transport import latent_heat
+    from expander_sim.solver.driver import SolverSettings, solve_cycles
+
+    case = assemble(geometry="wankel", fluid="steam", p_supply=10e5, rpm=300.0, inlet="port")
+    sup = case.supply
+    kw = dict(rho_ref=sup.rho, e_ref=max(abs(sup.h), case.dh_s), traces=False)
+    args = (case.supply_paths, case.exhaust_paths, case.dh_s)
+    tab = case.fluid.table
+    y425 = solve_cycles(tab, with_wall(case, 425.0), case.y0, *args, **kw).y_end[:3 * case.sm.n_ch]
+    one = solve_cycles(tab, with_wall(case, 432.0), y425, *args, settings=SolverSettings(max_cycles=1), **kw)
+    settled = solve_cycles(tab, with_wall(case, 432.0), one.y_end[:3 * case.sm.n_ch], *args, **kw)
+    t_cycle = one.cycle_rad / case.mach.omega
+
+    def gas_heat_W(res):
+        return -float(np.sum(res.heat_J)) / t_cycle
+
+    assert one.film_change_kg < -1e-6  # the hotter wall evaporates the film of the colder one
+    stored = latent_heat(case.fluid, 432.0) * one.film_change_kg / t_cycle
+    raw_error = abs(gas_heat_W(one) - gas_heat_W(settled))
+    assert abs(gas_heat_W(one) - stored - gas_heat_W(settled)) < 0.5 * raw_error
 
 
 def test_secant_root_matches_the_solver_on_an_analytic_balance():

@@ -116,3 +116,15 @@ def test_run_case_balance_closes_and_T_wall_still_imposes():
     steam = get_fluid("steam")
     T_default = default_wall_temperature(steam, 10e5, 1.48e5, float(steam.T_sat(10e5)))
     assert run_case(wall="fixed", **kw).T_wall_K == pytest.approx(T_default, rel=1e-9)
+
+
+def test_latent_heat_of_the_film_against_the_steam_tables():
+    # the price of a cycle's film change in the between-cycles wall balance: h_fg of water at 100 C is
+    # 2256.4 kJ/kg and at 150 C 2113.8 kJ/kg (IAPWS-IF97 saturation tables); nitrogen has no film
+    from expander_sim.fluids import get_fluid
+    from expander_sim.fluids.transport import latent_heat
+
+    steam = get_fluid("steam")
+    assert latent_heat(steam, 373.15) == pytest.approx(2256.4e3, rel=3e-3)
+    assert latent_heat(steam, 423.15) == pytest.approx(2113.8e3, rel=3e-3)
+    assert latent_heat(get_fluid("nitrogen"), 300.0) == 0.0

@@ -192,6 +192,15 @@ def liquid_enthalpy(fluid, T: float) -> float:
         return h
 
 
+def latent_heat(fluid, T: float) -> float:
+    """Latent heat of vaporisation h_v - h_l at saturation temperature T [K], [J/kg]; 0 for a fluid without
+    a wall film (:func:`has_condensation`)."""
+    if not has_condensation(fluid):
+        return 0.0
+    p = float(np.asarray(fluid.p_sat(T)))
+    return float(np.asarray(fluid.state_px(p, 1.0)["h"])) - liquid_enthalpy(fluid, T)
+
+
 def saturation_temperature(fluid, p: float) -> float:
     """T_sat(p) [K] from the fluid (or the cached fit when the fluid has no saturation methods)."""
     try:

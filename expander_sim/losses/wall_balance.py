@@ -28,6 +28,7 @@ TOML file (``[wall_balance]``), each with its source.
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -135,58 +136,70 @@ class WallBalance:
         return self.heat_gas_W + self.heat_friction_W - self.heat_ambient_W
 
 
-# CycleWallBalance: after a step of at most this [K] the next step is taken from the first cycle, its
-# residual corrected by the measured lag (longer steps: from the second cycle)
-LAG_STEP_K = 3.0
-
-
 class NoWallRoot(SolverError):
     """No root of Eq. (1) in the widened search range."""
 
 
 class SecantRoot:
     """The safeguarded secant of :func:`solve_wall_balance` as a state: give it the residual r [W] at
-    ``T`` [K] and it moves ``T`` to the next temperature to try (bisection whenever a secant step leaves
-    the bracket; before a bracket, secant steps of at most 40 K, the range widened by 50 K at most four
-    times). r falls with T (a hotter wall takes less heat from the gas and loses more outside)."""
+    ``T`` [K] and it moves ``T`` to the next temperature to try. r falls with T (a hotter wall takes less
+    heat from the gas and loses more outside), steeply where the wall condenses and flat above it.
+
+    Before a bracket: secant steps through the last two points, each at most twice the step before and
+    40 K (the secant from the cold side overshoots the knee between the steep and the flat part, and the
+    step's growth limit keeps it near), the search range widened by 50 K at most four times. With a
+    bracket lo < root < hi: the secant between the newest point and the bracket's end on the other side
+    of the root (regula falsi, Illinois variant: the residual of an end kept twice is halved, so the
+    steps do not creep to the root from one side), bisection if that leaves the bracket."""
 
     def __init__(self, T_guess: float, T_lo: float, T_hi: float):
         self.T_lo, self.T_hi = float(T_lo), float(T_hi)
         self.T = float(min(max(T_guess, T_lo), T_hi))
         self.last: tuple[float, float] | None = None  # the point before (T, r)
-        self.lo: float | None = None  # bracket: r(lo) > 0 > r(hi)
-        self.hi: float | None = None
+        self.lo: tuple[float, float] | None = None    # bracket ends (T, r): r(lo) > 0 > r(hi)
+        self.hi: tuple[float, float] | None = None
+        self.kept: str | None = None                  # the end the last bracketed step was taken from
         self.widen = 0
 
-    def add(self, r: float) -> float | None:
+    def add(self, r: float, trusted: bool = True) -> float | None:
         """Record the residual r [W] at ``self.T`` and return the next temperature (also ``self.T``), or
-        None when the bracket has closed to less than 0.01 K (no step is worth taking; ``T`` unchanged)."""
+        None when the bracket has closed to less than 0.01 K (no step is worth taking; ``T`` unchanged).
+        A residual that is not ``trusted`` (an estimate from a cycle still far from periodic) moves the
+        secant but not the bracket, so that its error cannot shut the root out."""
         T = self.T
-        if r > 0:
-            self.lo = T if self.lo is None or T > self.lo else self.lo
-        else:
-            self.hi = T if self.hi is None or T < self.hi else self.hi
-        if self.lo is not None and self.hi is not None and abs(self.hi - self.lo) < 0.01:
+        if trusted and r > 0 and (self.lo is None or T >= self.lo[0]):
+            self.lo = (T, r)
+        elif trusted and r <= 0 and (self.hi is None or T <= self.hi[0]):
+            self.hi = (T, r)
+        if self.lo is not None and self.hi is not None and abs(self.hi[0] - self.lo[0]) < 0.01:
             return None
-        if self.last is None:
+        if self.lo is not None and self.hi is not None:
+            Tn = self._bracketed(T, r)
+        elif self.last is None:
             # second point a few kelvin towards the root: the gas side of a condensing wall moves ~10 W/K
             Tn = T + math.copysign(min(5.0, 0.5 * (self.T_hi - self.T_lo)), r)
             Tn = min(max(Tn, self.T_lo), self.T_hi)
         else:
-            Ta, ra = self.last
-            Tn = self._step(Ta, ra, T, r)
+            Tn = self._open(*self.last, T, r)
         self.last = (T, r)
         self.T = Tn
         return Tn
 
-    def _step(self, Ta: float, ra: float, Tb: float, rb: float) -> float:
-        if self.lo is not None and self.hi is not None:
-            Tn = Tb - rb * (Tb - Ta) / (rb - ra) if rb != ra else 0.5 * (self.lo + self.hi)
-            a, b = min(self.lo, self.hi), max(self.lo, self.hi)
-            return Tn if a < Tn < b else 0.5 * (self.lo + self.hi)
-        # not yet bracketed: secant step, limited to 40 K, within the (widened) search range
+    def _bracketed(self, T: float, r: float) -> float:
+        name = "hi" if r > 0 else "lo"  # the end on the other side of the root
+        Te, re = getattr(self, name)
+        if self.kept == name:  # Illinois: the same end a second time in a row
+            re *= 0.5
+            setattr(self, name, (Te, re))
+        self.kept = name
+        a, b = self.lo[0], self.hi[0]
+        Tn = T - r * (T - Te) / (r - re) if r != re else 0.5 * (a + b)
+        return Tn if min(a, b) < Tn < max(a, b) else 0.5 * (a + b)
+
+    def _open(self, Ta: float, ra: float, Tb: float, rb: float) -> float:
         step = -rb * (Tb - Ta) / (rb - ra) if rb != ra and (rb - ra) * (Tb - Ta) < 0 else math.copysign(20.0, rb)
-        Tn = Tb + max(min(step, 40.0), -40.0)
+        cap = min(2.0 * abs(Tb - Ta), 40.0) if Tb != Ta else 40.0
+        Tn = Tb + max(min(step, cap), -cap)
         if Tn > self.T_hi or Tn < self.T_lo:
             if self.widen >= 4:
                 raise NoWallRoot(f"wall balance: no root between {self.T_lo:.1f} and {self.T_hi:.1f} K "
@@ -252,37 +265,42 @@ class CycleWallBalance:
     secant of :class:`SecantRoot` steps the wall temperature between cycles instead of between converged
     solves. The solve converges on a cycle that is settled at an unchanged wall temperature and closes the
     balance on its own figures, so the reported wall satisfies Eq. (1) as :func:`solve_wall_balance`'s
-    does, with one to two cycles per step instead of two to seven.
+    does, in about one cycle per step instead of two to seven.
 
-    The first cycle at a new wall temperature still carries the old one in its start state (the
-    condensate film, the gas left in the clearance): its residual is off the settled one by about
-    ``lag`` (T_new - T_old), ``lag`` [W/K] measured on a step's first and second cycle. A step of at
-    most LAG_STEP_K after the lag is known (or of any length while the lag it would correct is below
-    the closure tolerance: a gas, a wall above the saturation temperature) is taken from a first cycle's
-    residual less that lag, so one cycle per step suffices near the root; the steps before, and after
-    longer steps (the lag changes with the film), from the second cycle (from the
-    cold start, the first cycle whose work and mass flow changed by at most ``settle``). Whether the
-    balance is closed is judged on each cycle's own heat only.
+    A cycle after a change of wall temperature is not yet periodic: it starts with the condensate film of
+    the old wall, which condenses further or evaporates over the cycle, and the latent heat of that film
+    change passes through the wall on top of what the settled cycle exchanges (a 10 K step of the headline
+    Wankel at 300 rpm: 10.6 mg of film evaporates over the next cycle, 22 J in 0.58 s or 38 W, and that
+    cycle's residual is -19.3 W where the settled one is about +9 W). A step is therefore taken from the
+    cycle's own residual less that stored heat, ``storage_W(cycle)`` (latent heat times the film's growth
+    over the cycle, per cycle time; zero on a periodic cycle and for a dry gas): +18.3 W in that example,
+    one cycle per step instead of two. The estimate misses what the gas left in the chambers still
+    carries, so a residual from a cycle whose mass imbalance exceeds ``periodic`` moves the secant but
+    does not set an end of its bracket (:meth:`SecantRoot.add`). Whether the balance is closed is judged
+    on each cycle's own heat only. The first cycle, from the initial state (a cold start's uniform
+    chambers), is not used.
 
-    Called with one cycle's figures (``heat_J``, ``cycle_rad``, ``p_peak_Pa``, ``change``: see
-    ``solve_cycles``), it returns ``(T_next, closed)``: the wall temperature for the next cycles (None:
-    keep it) and whether Eq. (1) closes on this cycle. ``T_cycle`` is the wall temperature of the last
-    cycle it was given, ``last`` that cycle's ``(q_gas, q_fric, q_amb, extra)``.
+    Called with one cycle's figures (``heat_J``, ``cycle_rad``, ``p_peak_Pa``, ``change``,
+    ``film_change_kg``: see ``solve_cycles``), it returns ``(T_next, closed)``: the wall temperature for
+    the next cycles (None: keep it) and whether Eq. (1) closes on this cycle. ``T_cycle`` is the wall
+    temperature of the last cycle it was given, ``last`` that cycle's ``(q_gas, q_fric, q_amb, extra)``.
     """
 
     def __init__(self, terms: Callable[[Any], tuple], ambient_W: Callable[[float], float], T_guess: float,
-                 T_lo: float, T_hi: float, tol_W: float = TOL_W, rel_tol: float = REL_TOL, settle: float = 3e-2):
-        self.terms, self.ambient_W = terms, ambient_W
-        self.tol_W, self.rel_tol, self.settle = tol_W, rel_tol, settle
+                 T_lo: float, T_hi: float, storage_W: Callable[[Any], float] = lambda cycle: 0.0,
+                 tol_W: float = TOL_W, rel_tol: float = REL_TOL, periodic: float = 1e-3, usable: float = 3e-2):
+        self.terms, self.ambient_W, self.storage_W = terms, ambient_W, storage_W
+        self.tol_W, self.rel_tol, self.periodic, self.usable = tol_W, rel_tol, periodic, usable
         self.root = SecantRoot(T_guess, T_lo, T_hi)
         self.T_cycle = self.root.T
         self.steps = 0          # wall temperatures tried after the first
         self.closed = False
         self.last: tuple | None = None
-        self.at_T = 0           # cycles run at the present wall temperature
-        self.dT = 0.0           # the step that led to it (0: the cold start)
-        self.r_first = 0.0      # the residual of its first cycle
-        self.lag: float | None = None
+        self.seen = 0           # cycles given
+        self.at_T = 0           # of them at the present wall temperature
+        self.dT = 0.0           # the step that led to it [K]
+        self.first: float | None = None  # the estimated residual of its first cycle [W]
+        self.two_cycles = False  # the estimates proved poor: each step from a step's second cycle
 
     def __call__(self, cycle: Any) -> tuple[float | None, bool]:
         T = self.root.T
@@ -290,32 +308,47 @@ class CycleWallBalance:
         q_amb = float(self.ambient_W(T))
         self.T_cycle, self.last = T, (q_gas, q_fric, q_amb, extra)
         rv = q_gas + q_fric - q_amb
+        self.seen += 1
         self.at_T += 1
         self.closed = _closed(q_gas, q_fric, rv, self.tol_W, self.rel_tol)
         if self.closed:
             return None, True
-        if self.dT == 0.0:  # the cold start: wait for the cycles to settle
-            if not cycle.change <= self.settle:
+        if self.seen == 1:
+            return None, False  # the first cycle starts from the initial state, not from a cycle
+        tol = self.tol_W + self.rel_tol * (abs(q_gas) + abs(q_fric))
+        imbalance = abs(cycle.mass_balance_rel)
+        trusted = imbalance <= self.periodic
+        first = self.at_T == 1 and self.dT != 0.0  # a step's first cycle
+        if first:
+            # its residual less the heat its film change stored: an estimate of the settled residual,
+            # used while such estimates have proved good and the cycle is near periodic (a film that
+            # grows for many cycles, as on a wall condensing with next to no flow through the machine,
+            # is not a step's one-cycle lag)
+            r_step = self.first = rv - self.storage_W(cycle)
+            if self.two_cycles or imbalance > self.usable:
                 return None, False
-            r_step = rv
-        elif self.at_T == 1:
-            self.r_first = rv
-            tol = self.tol_W + self.rel_tol * (abs(q_gas) + abs(q_fric))
-            if self.lag is None or (abs(self.dT) > LAG_STEP_K and abs(self.lag * self.dT) > tol):
-                return None, False  # the second cycle tells (and measures the lag)
-            r_step = rv - self.lag * self.dT
         else:
-            if self.at_T == 2 and abs(self.dT) >= 0.1 * LAG_STEP_K:
-                self.lag = (self.r_first - rv) / self.dT
             r_step = rv
-        if _closed(q_gas, q_fric, r_step, self.tol_W, self.rel_tol):
+            if self.at_T == 2 and self.first is not None and abs(self.first - rv) > 0.5 * abs(rv) + tol:
+                # a step's first cycle told its second one poorly (a lag the film does not explain):
+                # from here on every step waits for its second cycle
+                self.two_cycles = True
+            self.first = None
+        if abs(r_step) <= tol:
             return None, False  # closes once settled at this temperature, it seems: see the next cycle
-        self.steps += 1
-        T_next = self.root.add(r_step)
+        before = copy.copy(self.root)
+        T_next = self.root.add(r_step, trusted)
         if T_next is None:
-            # estimated residuals closed the bracket beside the root: start it again from here
+            # the bracket closed beside the root (a step's estimated residual is not its settled one):
+            # start it again from here
             self.root = SecantRoot(T, self.root.T_lo, self.root.T_hi)
-            T_next = self.root.add(r_step)
+            T_next = self.root.add(r_step, trusted)
+        if first and not trusted and abs(T_next - T) < 0.5 * abs(self.dT):
+            # near the root, where the estimate's error can be as large as the step it asks for (steps
+            # that shrink only as fast as that error does): the next cycle at this temperature tells
+            self.root = before
+            return None, False
+        self.steps += 1
         self.at_T, self.dT = 0, T_next - T
         return T_next, False
 
@@ -329,7 +362,7 @@ class CycleWallBalance:
 
 def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Callable[[Any], float],
                  machine_data: dict, omega: float, T_guess: float, T_supply: float,
-                 T_ambient: float | None = None) -> tuple[float, Any, float, dict]:
+                 T_ambient: float | None = None, latent_J_kg: float = 0.0) -> tuple[float, Any, float, dict]:
     """The API's one call: solve Eq. (1) for a machine and return ``(T_w [K], result, T_f [N m], report)``.
 
     ``simulate(T_w, warm, on_cycle)`` returns a converged cycle (``heat_J`` per chamber from the wall into
@@ -339,7 +372,8 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     its cycles did not close the balance, :func:`solve_wall_balance` from where it stopped.
     ``friction_torque_of(result)`` is its friction torque [N m]; ``machine_data`` the machine file (its
     ``[wall_balance]``); ``omega`` [rad/s]; ``T_guess``, ``T_supply``,
-    ``T_ambient`` [K]. The search range is the room temperature - 40 K (expanding gas can cool the wall
+    ``T_ambient`` [K]; ``latent_J_kg`` the latent heat of the wall film [J/kg] (0 for a dry gas), which
+    prices the film a cycle stores or releases (:class:`CycleWallBalance`). The search range is the room temperature - 40 K (expanding gas can cool the wall
     below the room) to max(T_supply, room) + 40 K (friction heat), below 600 K (the wall model's range).
     ``report``: ``wall_heat_gas_W``, ``wall_heat_friction_W``, ``wall_heat_ambient_W``,
     ``wall_balance_residual_W``, ``wall_balance_solves`` (the wall temperatures tried), ``T_ambient_K``.
@@ -358,7 +392,10 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     def ambient(T: float) -> float:
         return float(ambient_loss_W(T, T_amb, outer))
 
-    coupled = CycleWallBalance(terms, ambient, T_guess, T_lo, T_hi)
+    def storage(cycle) -> float:
+        return latent_J_kg * cycle.film_change_kg * omega / cycle.cycle_rad
+
+    coupled = CycleWallBalance(terms, ambient, T_guess, T_lo, T_hi, storage)
     try:
         res = simulate(coupled.T_cycle, None, coupled)
         sol = coupled.balance(res)

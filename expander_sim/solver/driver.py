@@ -62,6 +62,7 @@ class CycleResult:
     m_out_kg: float
     H_in_J: float
     H_out_J: float
+    film_change_kg: float       # wall film at the end of the cycle less at its start, all chambers (0 when periodic)
     mass_balance_rel: float     # (m_in - m_out) / m_in
     energy_balance_rel: float   # (H_in - H_out + Q - W) / max(m_in * dh_s, |Q|, |W|)
     conservation_mass_rel: float   # (m_in - m_out - d m_stored) / m_in: round-off only
@@ -408,6 +409,7 @@ def _cycle_figures(y0: np.ndarray, y1: np.ndarray, lay: Layout, supply: list[int
         "work_J": W, "work_chamber_J": work.copy(), "heat_J": heat.copy(),
         "path_mass_kg": path_m.copy(), "path_enthalpy_J": path_h.copy(),
         "m_in_kg": m_in, "m_out_kg": m_out, "H_in_J": H_in, "H_out_J": H_out,
+        "film_change_kg": float(d[lay.film].sum()),
         "mass_balance_rel": (m_in - m_out) / m_scale,
         "energy_balance_rel": (H_in - H_out + Q - W) / e_scale,
         "conservation_mass_rel": (m_in - m_out - dm_stored) / m_scale,
