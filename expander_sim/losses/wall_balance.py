@@ -276,9 +276,12 @@ class CycleWallBalance:
     over the cycle, per cycle time; zero on a periodic cycle and for a dry gas): +18.3 W in that example,
     one cycle per step instead of two. The estimate misses what the gas left in the chambers still
     carries, so a residual from a cycle whose mass imbalance exceeds ``periodic`` moves the secant but
-    does not set an end of its bracket (:meth:`SecantRoot.add`). Whether the balance is closed is judged
-    on each cycle's own heat only. The first cycle, from the initial state (a cold start's uniform
-    chambers), is not used.
+    does not set an end of its bracket (:meth:`SecantRoot.add`). A step's first cycle whose imbalance
+    exceeds ``usable`` (a film that keeps growing for many cycles, as on a wall condensing with next to no
+    flow through the machine, is no one-cycle lag) is not priced: the step waits for the next cycle's own
+    residual, and so does every step once a step's first cycle has told its second one poorly (off by more
+    than half of it). Whether the balance is closed is judged on each cycle's own heat only. The first
+    cycle, from the initial state (a cold start's uniform chambers), is not used.
 
     Called with one cycle's figures (``heat_J``, ``cycle_rad``, ``p_peak_Pa``, ``change``,
     ``film_change_kg``: see ``solve_cycles``), it returns ``(T_next, closed)``: the wall temperature for
@@ -373,8 +376,9 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     ``friction_torque_of(result)`` is its friction torque [N m]; ``machine_data`` the machine file (its
     ``[wall_balance]``); ``omega`` [rad/s]; ``T_guess``, ``T_supply``,
     ``T_ambient`` [K]; ``latent_J_kg`` the latent heat of the wall film [J/kg] (0 for a dry gas), which
-    prices the film a cycle stores or releases (:class:`CycleWallBalance`). The search range is the room temperature - 40 K (expanding gas can cool the wall
-    below the room) to max(T_supply, room) + 40 K (friction heat), below 600 K (the wall model's range).
+    prices the film a cycle stores or releases (:class:`CycleWallBalance`). The search range is the room
+    temperature - 40 K (expanding gas can cool the wall below the room) to max(T_supply, room) + 40 K
+    (friction heat), below 600 K (the wall model's range).
     ``report``: ``wall_heat_gas_W``, ``wall_heat_friction_W``, ``wall_heat_ambient_W``,
     ``wall_balance_residual_W``, ``wall_balance_solves`` (the wall temperatures tried), ``T_ambient_K``.
     """
