@@ -14,7 +14,8 @@ import numpy as np
 from .errors import InputError
 from .fluids import get_fluid
 from .fluids.fluid import Fluid
-from .fluids.supply import SupplyState, check_pressure, exhaust_pressure, supply_state
+from .fluids.supply import (SupplyState, check_pressure, exhaust_pressure, isentropic_exhaust_enthalpy,
+                             supply_state)
 from .geometry.info import MachineKind
 from .losses.friction import FRICTION_PARAMS
 from .losses.leakage import LEAKAGE_PARAMS, leakage_paths
@@ -192,7 +193,7 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     # the wall temperature is solved from the machine's heat balance unless imposed (--T-wall, or
     # wall="fixed") or the machine file gives no outer surface to lose heat through
     solved = T_w is not None and "wall_balance" in spec.data and (wall == "balance" or (wall is None and T_wall is None))
-    return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=float(np.asarray(fl.h_ps(p_exhaust, sup.s))),
+    return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=isentropic_exhaust_enthalpy(fl, sup, p_exhaust),
                 mach=mach, supply_paths=supply_paths, exhaust_paths=exhaust_paths, labels=labels, y0=y0,
                 enabled=enabled, leak_names=leak_names, T_wall=T_w,
                 heat_model=None if T_w is None else model_name, friction_params=friction, wall_solved=solved,

@@ -121,3 +121,34 @@ def test_cli_superheat_flag(capsys):
     assert rc == 2 and "superheat" in err
     rc = main(["run", "--fluid", "R134a", "--superheat", "ten", "--losses", "none"])
     assert rc == 2 and "superheat: 'ten'" in capsys.readouterr().err
+
+
+def test_isentropic_end_outside_a_vapour_only_blend_names_p_exhaust():
+    # the hostile fuzz's case: R404A (a blend, tabulated as vapour only) nearly saturated at 12.29 bar
+    # expands isentropically into the two-phase region at 1 atm (CoolProp: quality 0.97 there); refused
+    # naming p-exhaust with the lowest exhaust pressure whose isentropic end stays dry, the dew point of
+    # the supply entropy, which a run just above then accepts
+    from expander_sim.fluids.supply import isentropic_exhaust_enthalpy
+
+    fl = get_fluid("R404A")
+    sup = supply_state(fl, 12.29e5)
+    with pytest.raises(InputError) as e:
+        isentropic_exhaust_enthalpy(fl, sup, 101325.0)
+    assert e.value.field == "p-exhaust"
+    from scipy.optimize import brentq
+
+    # the pressure whose saturated vapour has the supply's entropy
+    p_dew = brentq(lambda p: CP.PropsSI("S", "P", p, "Q", 1.0, fl.name) - sup.s, 101325.0, sup.p)
+    bound = float(e.value.allowed.split()[1])
+    assert bound == pytest.approx(p_dew, rel=5e-3)
+    h = isentropic_exhaust_enthalpy(fl, sup, 1.01 * bound)
+    assert h == pytest.approx(CP.PropsSI("H", "P", 1.01 * bound, "S", sup.s, fl.name), rel=1e-5)
+
+
+@pytest.mark.parametrize("name,p", [("steam", 101325.0), ("R134a", 3e5), ("R404A", 101325.0)])
+def test_s_range_starts_at_the_liquid_or_dew_line(name, p):
+    fl = get_fluid(name)
+    s_lo, s_hi = fl.s_range(p)
+    q = 0.0 if fl.table.has_dome else 1.0  # the blend's table starts at its dew line
+    assert s_lo == pytest.approx(CP.PropsSI("S", "P", p, "Q", q, fl.name), rel=1e-6)
+    assert s_hi == pytest.approx(CP.PropsSI("S", "P", p, "T", fl.limits["T_max"], fl.name), rel=1e-6)

@@ -42,8 +42,9 @@ def _ps_vec(tab, p, s):
 
 
 @njit(cache=True, fastmath=False)
-def _vapour_s_bounds(tab, lp):
-    """Entropy range [J/kg/K] of the single-phase segment of the (p, s) table at ln p (lp inside)."""
+def _s_bounds(tab, lp, whole):
+    """Entropy range [J/kg/K] at ln p (lp inside) of the (p, s) table's single-phase segment, or with
+    ``whole`` of the whole table (from its first boundary: the liquid line where it has a wet segment)."""
     n = tab.ps_F.shape[2]
     blk = tab.ps_blk
     nb = blk.shape[0]
@@ -53,7 +54,7 @@ def _vapour_s_bounds(tab, lp):
     i, tx = _locate(lp, blk[b, B_X0], blk[b, B_DX], n)
     w0, w1, d0, d1 = _hweights(tx, blk[b, B_DX])
     ns = int(blk[b, B_NSEG])
-    return (_curve3(tab.ps_bnd, b, ns - 1, i, w0, w1, d0, d1),
+    return (_curve3(tab.ps_bnd, b, 0 if whole else ns - 1, i, w0, w1, d0, d1),
             _curve3(tab.ps_bnd, b, ns, i, w0, w1, d0, d1))
 
 
@@ -69,7 +70,7 @@ def _state_pT_vec(tab, p, T):
             st = 1
         pk = min(max(p[k], tab.p_lo), tab.p_hi) if st == 0 else tab.p_lo
         lp = np.log(pk)
-        s_lo, s_hi = _vapour_s_bounds(tab, lp)
+        s_lo, s_hi = _s_bounds(tab, lp, False)
         T_lo = ps_all_called(tab, pk, s_lo)[2]
         T_hi = ps_all_called(tab, pk, s_hi)[2]
         Tk = T[k]
@@ -229,8 +230,16 @@ class Fluid:
         t = self.table
         if not (t.p_lo <= p <= t.p_hi):
             raise InputError("p", float(p), f"in [{t.p_lo:.6g}, {t.p_hi:.6g}] Pa")
-        s_lo, _ = _vapour_s_bounds(t, float(np.log(p)))
+        s_lo, _ = _s_bounds(t, float(np.log(p)), False)
         return float(ps_all_called(t, float(p), s_lo)[2])
+
+    def s_range(self, p: float) -> tuple[float, float]:
+        """Entropy range [J/kg/K] the (p, s) table covers at pressure p [Pa], clamped into the table's
+        pressures: from the liquid line where the wet region is tabulated (a blend tabulated as vapour
+        only, like R404A, from its dew line) to T_max."""
+        t = self.table
+        lo, hi = _s_bounds(t, float(np.log(min(max(p, t.p_lo), t.p_hi))), True)
+        return float(lo), float(hi)
 
     def _check_dome_p(self, pp) -> None:
         t = self.table

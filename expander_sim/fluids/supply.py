@@ -180,3 +180,29 @@ def supply_state(fluid: str | Fluid, p: float, T: float | None = None,
                          f"vapour or gas only)")
     phase = "supercritical" if p >= c.p_crit and T >= c.T_crit else "gas"
     return _state(fl, p, T, phase)
+
+
+def isentropic_exhaust_enthalpy(fluid: str | Fluid, sup: SupplyState, p_exhaust: float) -> float:
+    """Enthalpy [J/kg] at the end of the isentropic expansion from the supply state ``sup`` to
+    ``p_exhaust`` [Pa] (the reference of the isentropic work and efficiency). An InputError names
+    ``p-exhaust`` when that end lies outside the fluid's table: a blend tabulated as vapour only (R404A,
+    R407C, ...) whose isentrope from the supply enters the two-phase region, with the lowest exhaust
+    pressure whose end stays inside."""
+    fl, _ = _resolve(fluid)
+    try:
+        return float(np.asarray(fl.h_ps(p_exhaust, sup.s)))
+    except InputError:
+        pass
+    # the table's lowest entropy rises as the pressure falls (the dew or liquid line): the lowest exhaust
+    # pressure whose isentropic end is inside it, by bisection in ln p up to the supply (inside by
+    # construction)
+    lo, hi = math.log(p_exhaust), math.log(sup.p)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        s_min, s_max = fl.s_range(math.exp(mid))
+        lo, hi = (lo, mid) if s_min <= sup.s <= s_max else (mid, hi)
+    wet = "vapour states only (a blend)" if not fl.table.has_dome else "states down to the liquid line"
+    raise InputError("p-exhaust", p_exhaust,
+                     f">= {math.exp(hi):.4g} Pa: below it the isentropic expansion from the supply "
+                     f"({_bar(sup.p)}, {_K(sup.T)}) ends outside the {fl.name} table, which holds {wet}; "
+                     f"or a warmer supply (--T, --superheat)")

@@ -42,12 +42,12 @@ MIN_PULSE_FLOOR_DEG = 2.0
 def isentropic_power(r) -> float:
     """Isentropic power of the mass admitted, m_in dh_s / t_cycle [W], of a Result (or its dict)."""
     from ..fluids import get_fluid
-    from ..fluids.supply import supply_state
+    from ..fluids.supply import isentropic_exhaust_enthalpy, supply_state
 
     d = r if isinstance(r, dict) else r.to_dict()
     fl = get_fluid(d["fluid"])
     sup = supply_state(fl, d["p_supply_Pa"], d["T_supply_K"], None)
-    dh_s = sup.h - float(np.asarray(fl.h_ps(d["p_exhaust_Pa"], sup.s)))
+    dh_s = sup.h - isentropic_exhaust_enthalpy(fl, sup, d["p_exhaust_Pa"])
     return d["mass_flow_kg_s"] * dh_s
 
 
