@@ -76,10 +76,12 @@ def test_film_storage_is_one_cycle_per_step():
 
 
 def test_cycle_wall_balance_reports_nothing_unclosed():
+    # a cycle that does not close the balance: a step the way its residual points (the first one: 5 K), and
+    # no solved wall to report
     coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=400.0, T_lo=300.0,
                                   T_hi=500.0, tol_W=0.01, rel_tol=0.0)
     T_next, ok = coupled(SimpleNamespace(q=5.0, change=math.inf, mass_balance_rel=0.0))
-    assert T_next is None and not ok and coupled.balance(None) is None
+    assert T_next == 405.0 and not ok and coupled.balance(None) is None
 
 
 def test_film_storage_prices_a_real_step():
