@@ -313,28 +313,26 @@ class CycleWallBalance:
         self.T_cycle, self.last = T, (q_gas, q_fric, q_amb, extra)
         rv = q_gas + q_fric - q_amb
         self.at_T += 1
-        self.closed = _closed(q_gas, q_fric, rv, self.tol_W, self.rel_tol)
-        if self.closed:
-            return None, True
         tol = self.tol_W + self.rel_tol * (abs(q_gas) + abs(q_fric))
         imbalance = abs(cycle.mass_balance_rel)
         trusted = imbalance <= self.periodic
         first = self.at_T == 1 and self.dT != 0.0  # a step's first cycle
-        if first:
-            # its residual less the heat its film change stored: an estimate of the settled residual,
-            # used while such estimates have proved good and the cycle is near periodic (a film that
-            # grows for many cycles, as on a wall condensing with next to no flow through the machine,
-            # is not a step's one-cycle lag)
-            r_step = self.first = rv - self.storage_W(cycle)
-            if self.two_cycles or imbalance > self.usable:
-                return None, False
-        else:
-            r_step = rv
-            if self.at_T == 2 and self.first is not None and abs(self.first - rv) > 0.5 * abs(rv) + tol:
-                # a step's first cycle told its second one poorly (a lag the film does not explain):
-                # from here on every step waits for its second cycle
-                self.two_cycles = True
-            self.first = None
+        # its residual less the heat its film change stored: an estimate of the settled residual
+        r_step = rv - self.storage_W(cycle) if first else rv
+        # a step's first cycle that closes the balance only by its film's transient has not closed it
+        self.closed = abs(rv) <= tol and abs(r_step) <= tol
+        if self.at_T == 2 and self.first is not None and abs(self.first - rv) > 0.5 * abs(rv) + tol:
+            # a step's first cycle told its second one poorly (a lag the film does not explain): from here
+            # on every step waits for its second cycle
+            self.two_cycles = True
+        self.first = r_step if first else None
+        if self.closed:
+            return None, True
+        if first and (self.two_cycles or imbalance > self.usable):
+            # the estimate is used while such estimates have proved good and the cycle is near periodic (a
+            # film that grows for many cycles, as on a wall condensing with next to no flow through the
+            # machine, is not a step's one-cycle lag)
+            return None, False
         if abs(r_step) <= tol:
             return None, False  # closes once settled at this temperature, it seems: see the next cycle
         before = copy.copy(self.root)
