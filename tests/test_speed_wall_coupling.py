@@ -183,3 +183,21 @@ def test_fallback_to_one_solve_per_step_closes_the_balance(monkeypatch):
         tol = wb.TOL_W + wb.REL_TOL * (abs(r.wall_heat_gas_W) + r.wall_heat_friction_W)
         assert r.converged and abs(r.wall_balance_residual_W) <= tol
     assert fallback.T_wall_K == pytest.approx(coupled.T_wall_K, abs=0.5)
+
+
+def test_a_closed_first_cycle_is_not_judged_by_the_step_before():
+    # a step's first cycle that closes is compared with its own second cycle, not with the estimate of the
+    # step before (which, stale, would mark the estimates poor and make every later step wait a cycle)
+    coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=400.0, T_lo=300.0,
+                                  T_hi=500.0, tol_W=0.1, rel_tol=0.0, storage_W=lambda c: c.storage)
+
+    def cycle(q, storage=0.0, imbalance=1e-4):
+        return SimpleNamespace(q=q, storage=storage, change=1e-3, mass_balance_rel=imbalance)
+
+    assert coupled(cycle(20.0)) == (405.0, False)            # the first step, 5 K the way r points
+    T_next, ok = coupled(cycle(12.0, storage=-2.0))           # estimate 14 W: a step from it
+    assert T_next is not None and not ok
+    assert coupled(cycle(0.05)) == (None, True)               # its first cycle closes (estimate too)
+    T_next, ok = coupled(cycle(0.2))                          # the second does not: a step, from its own
+    assert T_next is not None and not ok
+    assert not coupled.two_cycles                             # 0.05 told 0.2 well; the stale 14 W would not
