@@ -209,8 +209,13 @@ class SecantRoot:
         return min(max(Tn, self.T_lo), self.T_hi)
 
 
+def _band(q_gas: float, q_fric: float, tol_W: float, rel_tol: float) -> float:
+    """The closure band of Eq. (1) [W]: tol_W + rel_tol (|Q_gas| + |Q_fric|)."""
+    return tol_W + rel_tol * (abs(q_gas) + abs(q_fric))
+
+
 def _closed(q_gas: float, q_fric: float, r: float, tol_W: float, rel_tol: float) -> bool:
-    return abs(r) <= tol_W + rel_tol * (abs(q_gas) + abs(q_fric))
+    return abs(r) <= _band(q_gas, q_fric, tol_W, rel_tol)
 
 
 def solve_wall_balance(simulate: Callable[[float, Any], Any], terms: Callable[[Any], tuple],
@@ -313,7 +318,7 @@ class CycleWallBalance:
         self.T_cycle, self.last = T, (q_gas, q_fric, q_amb, extra)
         rv = q_gas + q_fric - q_amb
         self.at_T += 1
-        tol = self.tol_W + self.rel_tol * (abs(q_gas) + abs(q_fric))
+        tol = _band(q_gas, q_fric, self.tol_W, self.rel_tol)
         imbalance = abs(cycle.mass_balance_rel)
         trusted = imbalance <= self.periodic
         first = self.at_T == 1 and self.dT != 0.0  # a step's first cycle
