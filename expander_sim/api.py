@@ -140,15 +140,17 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
     balance: dict = {}
     T_w = case.T_wall
     if case.wall_solved:
+        slope = None
         if start is not None and start.warm.T_wall is not None:
-            T_w = start.warm.T_wall
+            T_w, slope = start.warm.T_wall, start.warm.wall_slope
         T_w, res, torque_f, balance = balance_wall(solve_at, friction_of, case.spec.data, case.mach.omega, T_w,
-                                                   sup.T, T_ambient, latent_heat(case.fluid, T_w))
+                                                   sup.T, T_ambient, latent_heat(case.fluid, T_w), slope)
     else:
         res = solve_at(T_w)
         torque_f = friction_of(res)
     result = make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance)
-    return result, RunState(WarmStart.of(res, T_w if case.wall_solved else None), digest, result)
+    return result, RunState(WarmStart.of(res, T_w if case.wall_solved else None,
+                                         balance.get("wall_balance_slope_W_K")), digest, result)
 
 
 def run_case_near(start: RunState | None, **case_kw) -> tuple[Result, RunState]:

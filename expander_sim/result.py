@@ -76,6 +76,7 @@ class Result:
     wall_heat_ambient_W: float | None = None
     wall_balance_residual_W: float | None = None
     wall_balance_solves: int | None = None
+    wall_balance_slope_W_K: float | None = None  # d(residual)/dT_w at the solved wall [W/K]
     T_ambient_K: float | None = None
     # None when converged; else why not, with the figure and the tolerance (solver.driver.convergence_reason)
     convergence_reason: str | None = None

@@ -201,3 +201,45 @@ def test_a_closed_first_cycle_is_not_judged_by_the_step_before():
     T_next, ok = coupled(cycle(0.2))                          # the second does not: a step, from its own
     assert T_next is not None and not ok
     assert not coupled.two_cycles                             # 0.05 told 0.2 well; the stale 14 W would not
+
+
+def test_settled_slope_takes_the_nearest_point_far_enough_from_the_root():
+    pts = [(420.0, 30.0), (427.0, 5.5), (428.4, -0.5)]
+    # 428.4 is within SLOPE_MIN_DT_K of the root (noise), 427 the nearest beyond it
+    assert wb.settled_slope(pts, 428.6, -0.4) == pytest.approx((-0.4 - 5.5) / 1.6)
+    assert wb.settled_slope([(428.4, -0.5)], 428.6, -0.4) is None      # nothing far enough
+    assert wb.settled_slope([(400.0, 30.0)], 428.6, -0.4) is None      # nothing near enough
+    assert wb.settled_slope([(426.0, -5.0)], 428.6, -0.4) is None      # rising with T: not a balance's
+
+
+def test_a_nearby_cases_slope_gives_a_newton_first_step():
+    # seeded with dr/dT = -4 W/K, a residual of -36 W steps 9 K colder (not the fixed 5 K), and a large
+    # residual at most FIRST_STEP_MAX_K; an unusable slope (>= 0) falls back to the fixed step
+    assert wb.SecantRoot(430.0, 300.0, 500.0, slope=-4.0).add(-36.0) == pytest.approx(421.0)
+    assert wb.SecantRoot(430.0, 300.0, 500.0, slope=-1.0).add(100.0) == pytest.approx(430.0 + wb.FIRST_STEP_MAX_K)
+    assert wb.SecantRoot(430.0, 300.0, 500.0, slope=2.0).add(-36.0) == 425.0
+    assert wb.SecantRoot(430.0, 300.0, 500.0).add(-36.0) == 425.0
+
+
+def test_a_warm_start_at_another_pressure_uses_the_slope_of_its_start():
+    # the Wankel solenoid steam point at 300 rpm solved at 10 bar, then at the boiler's 8 bar from its end
+    # state: with the start's dr/dT its wall closes in fewer cycles than with the fixed first step, on a wall
+    # within the closure band of the same balance (the torques within the cycles' own noise)
+    from dataclasses import replace
+
+    from expander_sim.api import RunState
+    from expander_sim.validation import compare, data
+
+    row = next(r for r in data.load_torque() if (r["machine"], r["inlet"], r["fluid"], r["rpm"])
+               == ("wankel", "solenoid", "steam", 300))
+    base, start = compare.simulate_state(row)
+    assert base.wall_balance_slope_W_K is not None and base.wall_balance_slope_W_K < 0.0
+    assert start.warm.wall_slope == base.wall_balance_slope_W_K
+    seeded, _ = compare.simulate_state(row, p_supply_bar=8.0, start=start)
+    blind_start = RunState(replace(start.warm, wall_slope=None), start.digest, start.result)
+    blind, _ = compare.simulate_state(row, p_supply_bar=8.0, start=blind_start)
+    assert seeded.converged and blind.converged
+    assert seeded.cycles < blind.cycles
+    band = wb.TOL_W + wb.REL_TOL * (abs(seeded.wall_heat_gas_W) + abs(seeded.wall_heat_friction_W))
+    assert abs(seeded.wall_balance_residual_W) <= band
+    assert seeded.torque_indicated_Nm == pytest.approx(blind.torque_indicated_Nm, rel=5e-3)

@@ -130,6 +130,7 @@ class WallBalance:
     iterations: int
     result: Any      # the simulation's result at T_wall_K (whatever ``simulate`` returns)
     extra: Any       # what ``terms`` returned besides the two heats (e.g. the friction torque)
+    slope_W_K: float | None = None  # dr/dT_w near the root, from the settled points the search met (or None)
 
     @property
     def residual_W(self) -> float:
@@ -150,9 +151,14 @@ class SecantRoot:
     step's growth limit keeps it near), the search range widened by 50 K at most four times. With a
     bracket lo < root < hi: the secant between the newest point and the bracket's end on the other side
     of the root (regula falsi, Illinois variant: the residual of an end kept twice is halved, so the
-    steps do not creep to the root from one side), bisection if that leaves the bracket."""
+    steps do not creep to the root from one side), bisection if that leaves the bracket.
 
-    def __init__(self, T_guess: float, T_lo: float, T_hi: float):
+    ``slope`` [W/K]: dr/dT of a nearby case's balance at its root (:func:`settled_slope`; a case started from
+    that one's end state, at another supply pressure say). Its first step is then Newton's, -r / slope, at
+    most 20 K, instead of a fixed 5 K; without one (or one that does not fall with T) the fixed step."""
+
+    def __init__(self, T_guess: float, T_lo: float, T_hi: float, slope: float | None = None):
+        self.slope = slope if slope is not None and slope < 0.0 else None
         self.T_lo, self.T_hi = float(T_lo), float(T_hi)
         self.T = float(min(max(T_guess, T_lo), T_hi))
         self.last: tuple[float, float] | None = None  # the point before (T, r)
@@ -176,8 +182,11 @@ class SecantRoot:
         if self.lo is not None and self.hi is not None:
             Tn = self._bracketed(T, r)
         elif self.last is None:
-            # second point a few kelvin towards the root: the gas side of a condensing wall moves ~10 W/K
-            Tn = T + math.copysign(min(5.0, 0.5 * (self.T_hi - self.T_lo)), r)
+            if self.slope is not None:
+                Tn = T + max(min(-r / self.slope, FIRST_STEP_MAX_K), -FIRST_STEP_MAX_K)
+            else:
+                # second point a few kelvin towards the root: the gas side of a condensing wall moves ~10 W/K
+                Tn = T + math.copysign(min(5.0, 0.5 * (self.T_hi - self.T_lo)), r)
             Tn = min(max(Tn, self.T_lo), self.T_hi)
         else:
             Tn = self._open(*self.last, T, r)
@@ -209,6 +218,30 @@ class SecantRoot:
         return min(max(Tn, self.T_lo), self.T_hi)
 
 
+# the largest first step from a nearby case's slope [K]: the residual's slope changes several times over the
+# condensation knee, so a step beyond it is the secant's to take, on this case's own points
+FIRST_STEP_MAX_K = 20.0
+# the settled points that give a balance's slope near its root: at least this far from it [K] (closer, the
+# cycles' heat noise of ~0.1-0.5 W is as large as the difference), the nearest such
+SLOPE_MIN_DT_K = 1.0
+SLOPE_MAX_DT_K = 25.0
+
+
+def settled_slope(points: list[tuple[float, float]], T: float, r: float) -> float | None:
+    """dr/dT [W/K] at the root (T, r) of a balance from the settled points (T_j, r_j) its search met: the
+    secant to the nearest one between SLOPE_MIN_DT_K and SLOPE_MAX_DT_K away; None if there is none or
+    the secant does not fall with T (r falls with T_w: :class:`SecantRoot`)."""
+    best = None
+    for Tj, rj in points:
+        d = abs(Tj - T)
+        if SLOPE_MIN_DT_K <= d <= SLOPE_MAX_DT_K and (best is None or d < abs(best[0] - T)):
+            best = (Tj, rj)
+    if best is None:
+        return None
+    g = (r - best[1]) / (T - best[0])
+    return g if g < 0.0 else None
+
+
 def _band(q_gas: float, q_fric: float, tol_W: float, rel_tol: float) -> float:
     """The closure band of Eq. (1) [W]: tol_W + rel_tol (|Q_gas| + |Q_fric|)."""
     return tol_W + rel_tol * (abs(q_gas) + abs(q_fric))
@@ -221,7 +254,7 @@ def _closed(q_gas: float, q_fric: float, r: float, tol_W: float, rel_tol: float)
 def solve_wall_balance(simulate: Callable[[float, Any], Any], terms: Callable[[Any], tuple],
                        ambient_W: Callable[[float], float], T_guess: float, T_lo: float, T_hi: float,
                        tol_W: float = TOL_W, rel_tol: float = REL_TOL, max_iter: int = 25,
-                       warm: Any = None) -> WallBalance:
+                       warm: Any = None, slope: float | None = None) -> WallBalance:
     """Root of Eq. (1) in T_w [K] by a safeguarded secant (:class:`SecantRoot`), one converged cycle per step.
 
     ``simulate(T_w, warm)`` runs the machine to cyclic steady state at wall temperature T_w, starting from
@@ -230,7 +263,8 @@ def solve_wall_balance(simulate: Callable[[float, Any], Any], terms: Callable[[A
     r(T) = Q_gas + Q_fric - Q_amb falls with T_w (a hotter wall takes less heat from the gas and loses more
     outside). Converged when |r| <= tol_W + rel_tol (|Q_gas| + Q_fric) (the cyclic solve's own heat noise
     is ~0.1 % of the gross exchange). The bracket [T_lo, T_hi] is widened by 50 K steps (at most
-    four) if r does not change sign in it; SolverError if no root is found.
+    four) if r does not change sign in it; SolverError if no root is found. ``slope``: a nearby case's
+    dr/dT at its root, for the first step (:class:`SecantRoot`).
     """
     cache: dict[float, tuple] = {}
     last = [warm]
@@ -249,9 +283,11 @@ def solve_wall_balance(simulate: Callable[[float, Any], Any], terms: Callable[[A
 
     def result(T: float, n: int) -> WallBalance:
         res, q_gas, q_fric, q_amb, extra = cache[T]
-        return WallBalance(float(T), q_gas, q_fric, q_amb, n, res, extra)
+        points = [(Tj, c[1] + c[2] - c[3]) for Tj, c in cache.items()]
+        return WallBalance(float(T), q_gas, q_fric, q_amb, n, res, extra,
+                           settled_slope(points, T, q_gas + q_fric - q_amb))
 
-    root = SecantRoot(T_guess, T_lo, T_hi)
+    root = SecantRoot(T_guess, T_lo, T_hi, slope)
     n = 0
     while n < max_iter:
         T = root.T
@@ -298,10 +334,12 @@ class CycleWallBalance:
 
     def __init__(self, terms: Callable[[Any], tuple], ambient_W: Callable[[float], float], T_guess: float,
                  T_lo: float, T_hi: float, storage_W: Callable[[Any], float] = lambda cycle: 0.0,
-                 tol_W: float = TOL_W, rel_tol: float = REL_TOL, periodic: float = 1e-3, usable: float = 3e-2):
+                 tol_W: float = TOL_W, rel_tol: float = REL_TOL, periodic: float = 1e-3, usable: float = 3e-2,
+                 slope: float | None = None):
         self.terms, self.ambient_W, self.storage_W = terms, ambient_W, storage_W
         self.tol_W, self.rel_tol, self.periodic, self.usable = tol_W, rel_tol, periodic, usable
-        self.root = SecantRoot(T_guess, T_lo, T_hi)
+        self.root = SecantRoot(T_guess, T_lo, T_hi, slope)
+        self.settled: list[tuple[float, float]] = []  # (T, r) of periodic cycles past a step's first
         self.T_cycle = self.root.T
         self.steps = 0          # wall temperatures tried after the first
         self.closed = False
@@ -331,6 +369,8 @@ class CycleWallBalance:
             # on every step waits for its second cycle
             self.two_cycles = True
         self.first = r_step if first else None
+        if trusted and not first:
+            self.settled.append((T, rv))
         if self.closed:
             return None, True
         if first and (self.two_cycles or imbalance > self.usable):
@@ -361,12 +401,14 @@ class CycleWallBalance:
         if not self.closed:
             return None
         q_gas, q_fric, q_amb, extra = self.last
-        return WallBalance(self.T_cycle, q_gas, q_fric, q_amb, self.steps + 1, result, extra)
+        slope = settled_slope(self.settled, self.T_cycle, q_gas + q_fric - q_amb)
+        return WallBalance(self.T_cycle, q_gas, q_fric, q_amb, self.steps + 1, result, extra, slope)
 
 
 def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Callable[[Any], float],
                  machine_data: dict, omega: float, T_guess: float, T_supply: float,
-                 T_ambient: float | None = None, latent_J_kg: float = 0.0) -> tuple[float, Any, float, dict]:
+                 T_ambient: float | None = None, latent_J_kg: float = 0.0,
+                 slope: float | None = None) -> tuple[float, Any, float, dict]:
     """The API's one call: solve Eq. (1) for a machine and return ``(T_w [K], result, T_f [N m], report)``.
 
     ``simulate(T_w, warm, on_cycle)`` returns a converged cycle (``heat_J`` per chamber from the wall into
@@ -377,11 +419,15 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     ``friction_torque_of(result)`` is its friction torque [N m]; ``machine_data`` the machine file (its
     ``[wall_balance]``); ``omega`` [rad/s]; ``T_guess``, ``T_supply``,
     ``T_ambient`` [K]; ``latent_J_kg`` the latent heat of the wall film [J/kg] (0 for a dry gas), which
-    prices the film a cycle stores or releases (:class:`CycleWallBalance`). The search range is the room
+    prices the film a cycle stores or releases (:class:`CycleWallBalance`); ``slope`` [W/K] the balance's
+    dr/dT at a nearby case's root (``report["wall_balance_slope_W_K"]`` of a run this one starts from), for
+    the first step (:class:`SecantRoot`). The search range is the room
     temperature - 40 K (expanding gas can cool the wall below the room) to max(T_supply, room) + 40 K
     (friction heat), below 600 K (the wall model's range).
     ``report``: ``wall_heat_gas_W``, ``wall_heat_friction_W``, ``wall_heat_ambient_W``,
-    ``wall_balance_residual_W``, ``wall_balance_solves`` (the wall temperatures tried), ``T_ambient_K``.
+    ``wall_balance_residual_W``, ``wall_balance_solves`` (the wall temperatures tried),
+    ``wall_balance_slope_W_K`` (dr/dT at the root, :func:`settled_slope`; None when the search met no
+    settled point for it), ``T_ambient_K``.
     """
     outer = outer_surface(machine_data)
     T_amb = T_AMBIENT_DEFAULT_K if T_ambient is None else float(T_ambient)
@@ -400,7 +446,7 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     def storage(cycle) -> float:
         return latent_J_kg * cycle.film_change_kg * omega / cycle.cycle_rad
 
-    coupled = CycleWallBalance(terms, ambient, T_guess, T_lo, T_hi, storage)
+    coupled = CycleWallBalance(terms, ambient, T_guess, T_lo, T_hi, storage, slope=slope)
     try:
         res = simulate(coupled.T_cycle, None, coupled)
         sol = coupled.balance(res)
@@ -411,8 +457,9 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     if sol is None:
         root = coupled.root
         sol = solve_wall_balance(lambda T, warm: simulate(T, warm, None), terms, ambient,
-                                 coupled.T_cycle if res is not None else T_guess, root.T_lo, root.T_hi, warm=res)
+                                 coupled.T_cycle if res is not None else T_guess, root.T_lo, root.T_hi, warm=res,
+                                 slope=slope)
     report = {"wall_heat_gas_W": sol.heat_gas_W, "wall_heat_friction_W": sol.heat_friction_W,
               "wall_heat_ambient_W": sol.heat_ambient_W, "wall_balance_residual_W": sol.residual_W,
-              "wall_balance_solves": sol.iterations, "T_ambient_K": T_amb}
+              "wall_balance_solves": sol.iterations, "wall_balance_slope_W_K": sol.slope_W_K, "T_ambient_K": T_amb}
     return sol.T_wall_K, sol.result, sol.extra, report

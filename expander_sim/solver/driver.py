@@ -90,16 +90,18 @@ class WarmStart:
     parameters or of its supply pressure): it then settles in a few cycles instead of a cold solve, to the
     same cyclic steady state within the convergence tolerances. ``chambers`` is the controlled head of the
     state vector (m, U, film per chamber), ``method`` the integrator the cycle needed, ``T_wall`` [K] its
-    wall temperature (the first guess of a wall heat balance; None when imposed)."""
+    wall temperature (the first guess of a wall heat balance; None when imposed), ``wall_slope`` [W/K] that
+    balance's dr/dT there (its first step; None: none known)."""
 
     chambers: np.ndarray
     method: str
     T_wall: float | None = None
+    wall_slope: float | None = None
 
     @classmethod
-    def of(cls, res: "CycleResult", T_wall: float | None = None) -> "WarmStart":
+    def of(cls, res: "CycleResult", T_wall: float | None = None, wall_slope: float | None = None) -> "WarmStart":
         n = res.work_chamber_J.shape[0]
-        return cls(res.y_end[:Layout(n, 0).controlled.stop].copy(), res.method, T_wall)
+        return cls(res.y_end[:Layout(n, 0).controlled.stop].copy(), res.method, T_wall, wall_slope)
 
 
 def reference_scales(mach: MachineArrays, rho_ref: float, e_ref: float) -> np.ndarray:
