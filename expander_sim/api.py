@@ -16,7 +16,7 @@ import numpy as np
 from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, with_wall
 from .errors import InputError, SolverError
 from .fluids.transport import latent_heat
-from .losses.friction import friction_torque
+from .losses.friction import friction_torque, motored_torque
 from .losses.wall_balance import balance_wall
 from .machine import MachineSpec, load_machine
 from .result import Result, make_result
@@ -132,10 +132,10 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
                             rho_ref=sup.rho, e_ref=max(abs(sup.h), case.dh_s), settings=st, traces=traces,
                             progress=progress, on_cycle=on_cycle)
 
-    def friction_of(res: CycleResult) -> float:
+    def friction_of(res: CycleResult, T_w: float | None) -> float:
         if not has_friction(case):
             return 0.0
-        return friction_torque(case.sm.info, case.friction_params, res.p_peak_Pa, case.op.rpm)
+        return friction_torque(case.sm.info, case.friction_params, res.p_peak_Pa, case.op.rpm, T_w)
 
     balance: dict = {}
     T_w = case.T_wall
@@ -147,8 +147,9 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
                                                    sup.T, T_ambient, latent_heat(case.fluid, T_w), slope)
     else:
         res = solve_at(T_w)
-        torque_f = friction_of(res)
-    result = make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance)
+        torque_f = friction_of(res, T_w)
+    motored = motored_torque(case.sm.info, case.friction_params) if has_friction(case) else 0.0
+    result = make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance, motored)
     return result, RunState(WarmStart.of(res, T_w if case.wall_solved else None,
                                          balance.get("wall_balance_slope_W_K")), digest, result)
 

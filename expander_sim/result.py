@@ -77,6 +77,9 @@ class Result:
     wall_balance_residual_W: float | None = None
     wall_balance_solves: int | None = None
     wall_balance_slope_W_K: float | None = None  # d(residual)/dT_w at the solved wall [W/K]
+    # the friction of the motored test the friction model describes (losses.friction.motored_torque) [N m]:
+    # brake + this is the model's figure of a table torque that adds the motored friction back (thesis 3.5.1)
+    torque_motored_Nm: float = 0.0
     T_ambient_K: float | None = None
     # None when converged; else why not, with the figure and the tolerance (solver.driver.convergence_reason)
     convergence_reason: str | None = None
@@ -170,7 +173,7 @@ def _traces(res: CycleResult, case: Case) -> Traces:
 
 
 def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: float, traces: bool,
-                T_wall: float | None, balance: dict) -> Result:
+                T_wall: float | None, balance: dict, torque_motored: float = 0.0) -> Result:
     """The Result of a solved case; ``torque_f`` the friction torque [N m], ``T_wall`` the wall temperature
     [K] of the solved cycle, ``balance`` the wall heat balance terms (empty when the wall was imposed)."""
     sm, op, sup = case.sm, case.op, case.supply
@@ -185,6 +188,7 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
         geometry=case.spec.name, fluid=case.fluid.name, inlet=sm.inlet, rpm=op.rpm, p_supply_Pa=op.p_supply,
         T_supply_K=sup.T, p_exhaust_Pa=op.p_exhaust, losses=sorted(case.enabled),
         torque_indicated_Nm=torque_i, torque_friction_Nm=torque_f, torque_brake_Nm=torque_i - torque_f,
+        torque_motored_Nm=torque_motored,
         power_indicated_W=torque_i * res.omega, power_brake_W=(torque_i - torque_f) * res.omega,
         imep_Pa=res.work_J / (disp * sm.n_ch) if disp > 0 else None,
         mass_flow_kg_s=m_in / (cyc / res.omega), mass_per_cycle_kg=m_in,

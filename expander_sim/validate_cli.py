@@ -56,7 +56,7 @@ TORQUE_JSON_KEYS = ["quantity", "machine", "inlet", "fluid", "p_supply_bar", "rp
                     "torque_sim_Nm", "torque_sim_lo_Nm", "torque_sim_hi_Nm", "torque_sim_gauge_Nm", "torque_gt_Nm",
                     "error_sim", "error_gt", "torque_brake_sim_Nm", "mass_flow_sim_kg_s", "exhaust_quality_sim",
                     "T_wall_K", "converged", "status", "source", "error_message", "torque_pv_Nm", "error_pv",
-                    "error_sim_vs_pv"]
+                    "error_sim_vs_pv", "torque_indicated_sim_Nm"]
 QUANTITY_JSON_KEYS = ["quantity", "machine", "inlet", "fluid", "p_supply_bar", "rpm", "measured", "sim", "sim_lo",
                       "sim_hi", "sim_gauge", "source"]
 

@@ -56,7 +56,7 @@ def test_cycle_wall_balance_closes_on_a_film_lagged_knee(stored, seen):
     # balance closes on a periodic cycle, at the knee's root, in a bounded number of cycles (poor
     # estimates are found out and each step then waits for its second cycle)
     cycle_at = _film_machine(_knee, stored, seen)
-    coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=415.0, T_lo=253.0,
+    coupled = wb.CycleWallBalance(lambda c, T: (c.q, 0.0, None), lambda T: 0.0, T_guess=415.0, T_lo=253.0,
                                   T_hi=493.0, storage_W=lambda c: c.storage, tol_W=0.05, rel_tol=0.0)
     T, cycles = _drive(coupled, cycle_at)
     assert abs(_knee(T)) <= 0.05 and T == pytest.approx(441.0, abs=0.1)
@@ -69,7 +69,7 @@ def test_film_storage_is_one_cycle_per_step():
     # priced exactly, a step's first cycle tells its settled residual: the same steps as with no lag at all
     counts = []
     for stored in (0.0, -4.0):
-        coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=415.0, T_lo=253.0,
+        coupled = wb.CycleWallBalance(lambda c, T: (c.q, 0.0, None), lambda T: 0.0, T_guess=415.0, T_lo=253.0,
                                       T_hi=493.0, storage_W=lambda c: c.storage, tol_W=0.05, rel_tol=0.0)
         counts.append(_drive(coupled, _film_machine(_knee, stored, 1.0))[1])
     assert counts[0] == counts[1]
@@ -78,7 +78,7 @@ def test_film_storage_is_one_cycle_per_step():
 def test_cycle_wall_balance_reports_nothing_unclosed():
     # a cycle that does not close the balance: a step the way its residual points (the first one: 5 K), and
     # no solved wall to report
-    coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=400.0, T_lo=300.0,
+    coupled = wb.CycleWallBalance(lambda c, T: (c.q, 0.0, None), lambda T: 0.0, T_guess=400.0, T_lo=300.0,
                                   T_hi=500.0, tol_W=0.01, rel_tol=0.0)
     T_next, ok = coupled(SimpleNamespace(q=5.0, change=math.inf, mass_balance_rel=0.0))
     assert T_next == 405.0 and not ok and coupled.balance(None) is None
@@ -112,7 +112,7 @@ def test_film_storage_prices_a_real_step():
 
 def test_secant_root_matches_the_solver_on_an_analytic_balance():
     # the per-solve secant on the same SecantRoot: the root of a linear balance to 1e-6 W
-    sol = wb.solve_wall_balance(lambda T, w: SimpleNamespace(q=8.0 * (430.0 - T)), lambda r: (r.q, 10.0, None),
+    sol = wb.solve_wall_balance(lambda T, w: SimpleNamespace(q=8.0 * (430.0 - T)), lambda r, T: (r.q, 10.0, None),
                                 lambda T: 0.3 * (T - 293.15), T_guess=393.0, T_lo=253.0, T_hi=493.0,
                                 tol_W=1e-6, rel_tol=0.0)
     assert sol.T_wall_K == pytest.approx((8.0 * 430.0 + 10.0 + 0.3 * 293.15) / 8.3, abs=1e-6)
@@ -188,7 +188,7 @@ def test_fallback_to_one_solve_per_step_closes_the_balance(monkeypatch):
 def test_a_closed_first_cycle_is_not_judged_by_the_step_before():
     # a step's first cycle that closes is compared with its own second cycle, not with the estimate of the
     # step before (which, stale, would mark the estimates poor and make every later step wait a cycle)
-    coupled = wb.CycleWallBalance(lambda c: (c.q, 0.0, None), lambda T: 0.0, T_guess=400.0, T_lo=300.0,
+    coupled = wb.CycleWallBalance(lambda c, T: (c.q, 0.0, None), lambda T: 0.0, T_guess=400.0, T_lo=300.0,
                                   T_hi=500.0, tol_W=0.1, rel_tol=0.0, storage_W=lambda c: c.storage)
 
     def cycle(q, storage=0.0, imbalance=1e-4):

@@ -18,7 +18,7 @@ from __future__ import annotations
 import pytest
 
 from expander_sim.validation import data
-from expander_sim.validation.compare import load_spec_cache, simulate, sqa_quality
+from expander_sim.validation.compare import load_spec_cache, simulate, sqa_quality, table_torque
 from expander_sim.validation.known_misses import ABSOLUTE, GATE, key, load_known_misses
 
 SPECS = load_spec_cache()
@@ -63,7 +63,7 @@ def _gate(quantity: str, sim: float, meas: float) -> None:
 def test_torque_point(row):
     res = simulate(row, spec=SPECS(row["machine"]))
     assert res.converged
-    _gate("torque", res.torque_indicated_Nm, row["torque_measured_Nm"])
+    _gate("torque", table_torque(res), row["torque_measured_Nm"])
 
 
 @pytest.mark.parametrize("row", _params("mass_flow", MASS))

@@ -67,7 +67,7 @@ def test_solver_closes_an_analytic_balance():
         calls.append(warm)
         return SimpleNamespace(q=G * (T_g - T_w))
 
-    sol = wb.solve_wall_balance(simulate, lambda r: (r.q, Q_f, None), lambda T: UA * (T - T_a),
+    sol = wb.solve_wall_balance(simulate, lambda r, T: (r.q, Q_f, None), lambda T: UA * (T - T_a),
                                 T_guess=393.0, T_lo=253.0, T_hi=493.0, tol_W=1e-6, rel_tol=0.0)
     assert sol.T_wall_K == pytest.approx((G * T_g + Q_f + UA * T_a) / (G + UA), abs=1e-6)
     assert abs(sol.residual_W) <= 1e-6
@@ -76,7 +76,7 @@ def test_solver_closes_an_analytic_balance():
 
 def test_solver_finds_a_root_outside_the_first_range():
     sol = wb.solve_wall_balance(lambda T, w: SimpleNamespace(q=5.0 * (250.0 - T)),
-                                lambda r: (r.q, 0.0, None), lambda T: 0.2 * (T - 293.15),
+                                lambda r, T: (r.q, 0.0, None), lambda T: 0.2 * (T - 293.15),
                                 T_guess=300.0, T_lo=280.0, T_hi=340.0, tol_W=1e-6, rel_tol=0.0)
     assert sol.T_wall_K == pytest.approx((5.0 * 250.0 + 0.2 * 293.15) / 5.2, abs=1e-5)
 

@@ -25,9 +25,24 @@ and bearings), until the figure is digitised. The speed terms C, D default to 0 
 is known); B = 0.005 is the peak-pressure factor usually quoted for Chen-Flynn; A is set so that the
 friction torque is 0.3 N m with the peak pressure of the friction test, taken as 1 atm (the friction
 curves were recorded without supply pressure: assumption).
+
+Running friction (issue 10): the motored test measures the friction of a cold machine; the rig's two
+readings of the same work imply a running friction (p-V torque minus transducer) of 0.28-0.41 N m on the
+uni-flow's nitrogen runs, rising with speed, and 0.10-0.16 N m on its steam runs, whose wall is 110-120 K
+hotter (torque.csv). A journal bearing or ring face in full film lubrication rubs with a shear stress
+mu U / h (Petroff; e.g. Hamrock, Schmid & Jacobson, Fundamentals of Fluid Film Lubrication, 2004, ch. 8),
+proportional to the oil's viscosity and the sliding speed; boundary and mixed friction hardly depend on
+either. So a share phi (``viscous_fraction``) of the motored friction T_ref at the test's oil temperature
+T_oil_ref and speed rpm_ref is taken as hydrodynamic:
+
+    T_f = T_CF + phi T_ref (nu(T_oil) / nu(T_oil_ref) x rpm / rpm_ref - 1)
+
+with T_CF the Chen-Flynn torque above, T_ref its value in the motored test (T_ref_Nm with A from it) and the oil at the machine's wall temperature (lumped wall, its heat
+balance solved in steam). phi = 0 (the default) is the Chen-Flynn torque alone.
 """
 from __future__ import annotations
 
+import math
 
 from ..geometry.info import MachineInfo, MachineKind
 from ..parameter import Parameter, resolve
@@ -39,7 +54,39 @@ FRICTION_PARAMS: dict[str, Parameter] = {
     "C_Pa_s_m": Parameter(0.0, 0.0, 2e6, "Pa s/m", "mean piston speed"),
     "D_Pa_s2_m2": Parameter(0.0, 0.0, 2e6, "Pa s2/m2", "speed squared"),
     "p_ref_Pa": Parameter(1.01325e5, 0.0, 50e5, "Pa", "peak pressure of the friction test (motored, no supply: assumption)"),
+    # the hydrodynamic part (module docstring, "Running friction"): 0 = none, the friction of the motored test
+    # at every oil temperature and speed (the model before issue 10's friction)
+    "viscous_fraction": Parameter(0.0, 0.0, 1.0, "-", "share of T_ref_Nm that is hydrodynamic at T_oil_ref_K, rpm_visc_ref"),
+    "T_oil_ref_K": Parameter(303.15, 250.0, 450.0, "K", "oil temperature of the motored friction test (cold rig: assumption)"),
+    "rpm_visc_ref": Parameter(400.0, 1.0, 1e5, "1/min", "speed the motored mean friction stands for (mid tested range: assumption)"),
 }
+
+# The lubricant: "a steam lubricant which was fed into the input of each expander configuration" (thesis,
+# 3.6); its grade is not named. Assumption: a compounded steam cylinder oil of ISO VG 460 (ISO 3448: 414-506
+# mm2/s at 40 C), 460 mm2/s at 40 C and 30 mm2/s at 100 C (viscosity index about 95, ASTM D2270), the grade
+# usual for saturated steam at 10 bar. Only the ratio nu(T)/nu(T_oil_ref) enters: at the steam runs' 405-435 K
+# walls it is 0.006-0.035 for grades from VG 100 (100/11 mm2/s) to VG 1000 (1000/50 mm2/s), so the hot running
+# friction hardly hangs on the grade chosen (tests/test_friction_viscosity.py).
+LUBRICANT_NU_40C_MM2_S = 460.0
+LUBRICANT_NU_100C_MM2_S = 30.0
+
+
+def walther_viscosity(T: float, nu1: float = LUBRICANT_NU_40C_MM2_S, nu2: float = LUBRICANT_NU_100C_MM2_S,
+                      T1: float = 313.15, T2: float = 373.15) -> float:
+    """Kinematic viscosity [mm2/s] of a mineral oil at T [K] by the Walther equation (ASTM D341):
+    log10 log10(nu + 0.7) = A - B log10 T, through (T1, nu1) and (T2, nu2)."""
+    ll1, ll2 = math.log10(math.log10(nu1 + 0.7)), math.log10(math.log10(nu2 + 0.7))
+    B = (ll1 - ll2) / (math.log10(T2) - math.log10(T1))
+    A = ll1 + B * math.log10(T1)
+    return 10.0 ** (10.0 ** (A - B * math.log10(T))) - 0.7
+
+
+def viscosity_ratio(T_oil: float, T_ref: float) -> float:
+    """nu(T_oil) / nu(T_ref) of the lubricant [-] (the dynamic viscosity's ratio within the oil's few per
+    cent of density change over the range)."""
+    return walther_viscosity(T_oil) / walther_viscosity(T_ref)
+
+
 # friction is modelled on the machines whose bearings and seals the thesis measured; a user machine's
 # file describes no rubbing parts
 KINDS = (MachineKind.UNIFLOW, MachineKind.COUNTERFLOW, MachineKind.WANKEL)
@@ -68,15 +115,38 @@ def fmep_coefficients(info: MachineInfo, params: dict | None, rpm_ref: float = 6
     return {"A_Pa": A, "B": B, "C_Pa_s_m": C, "D_Pa_s2_m2": D}
 
 
-def friction_torque(info: MachineInfo, params: dict | None, p_max: float, rpm: float) -> float:
-    """Mean friction torque T_f [N m] (positive = loss) of a machine at peak chamber pressure p_max [Pa]
-    and speed rpm [1/min]: FMEP x V_d x n_ch / cycle_rad (module docstring). ``params``: overrides of
-    FRICTION_PARAMS. Brake torque = indicated torque - T_f.
+def friction_torque(info: MachineInfo, params: dict | None, p_max: float, rpm: float,
+                    T_oil: float | None = None) -> float:
+    """Mean friction torque T_f [N m] (positive = loss) of a machine at peak chamber pressure p_max [Pa],
+    speed rpm [1/min] and oil temperature T_oil [K] (the wall's; None: that of the motored test): the
+    Chen-Flynn FMEP x V_d x n_ch / cycle_rad, its hydrodynamic share moved with the oil's viscosity and the
+    speed (module docstring, "Running friction"). ``params``: overrides of FRICTION_PARAMS. Brake torque =
+    indicated torque - T_f.
     """
     co = fmep_coefficients(info, params)
     c_m = _mean_speed(info, rpm) if (co["C_Pa_s_m"] or co["D_Pa_s2_m2"]) else 0.0
     fmep = chen_flynn_fmep(p_max, c_m, co["A_Pa"], co["B"], co["C_Pa_s_m"], co["D_Pa_s2_m2"])
-    return fmep * info.displacement_m3 * info.n_chambers / info.cycle_rad
+    to_torque = info.displacement_m3 * info.n_chambers / info.cycle_rad
+    T_f = fmep * to_torque
+    v = resolve(FRICTION_PARAMS, params, "friction")
+    phi = v["viscous_fraction"]
+    if phi > 0.0:
+        # the motored test's Chen-Flynn torque (T_ref_Nm, or the A_Pa of a scaled machine's file)
+        rpm_ref = v["rpm_visc_ref"]
+        c_ref = _mean_speed(info, rpm_ref) if (co["C_Pa_s_m"] or co["D_Pa_s2_m2"]) else 0.0
+        T_ref = chen_flynn_fmep(v["p_ref_Pa"], c_ref, co["A_Pa"], co["B"], co["C_Pa_s_m"], co["D_Pa_s2_m2"]) * to_torque
+        ratio = 1.0 if T_oil is None else viscosity_ratio(T_oil, v["T_oil_ref_K"])
+        T_f += phi * T_ref * (ratio * rpm / rpm_ref - 1.0)
+    return T_f
+
+
+def motored_torque(info: MachineInfo, params: dict | None) -> float:
+    """The friction torque [N m] of the motored test the parameters describe: at its peak pressure
+    p_ref_Pa, speed rpm_visc_ref and oil temperature T_oil_ref_K (T_ref_Nm when A_Pa is not given). The
+    thesis added this back to its transducer readings (3.5.1: table torque = reading + motored friction), so
+    brake + motored is the model's figure of the table's torque."""
+    v = resolve(FRICTION_PARAMS, params, "friction")
+    return friction_torque(info, params, v["p_ref_Pa"], v["rpm_visc_ref"], v["T_oil_ref_K"])
 
 
 def fmep_from_torque(info: MachineInfo, T_f: float) -> float:

@@ -251,14 +251,14 @@ def _closed(q_gas: float, q_fric: float, r: float, tol_W: float, rel_tol: float)
     return abs(r) <= _band(q_gas, q_fric, tol_W, rel_tol)
 
 
-def solve_wall_balance(simulate: Callable[[float, Any], Any], terms: Callable[[Any], tuple],
+def solve_wall_balance(simulate: Callable[[float, Any], Any], terms: Callable[[Any, float], tuple],
                        ambient_W: Callable[[float], float], T_guess: float, T_lo: float, T_hi: float,
                        tol_W: float = TOL_W, rel_tol: float = REL_TOL, max_iter: int = 25,
                        warm: Any = None, slope: float | None = None) -> WallBalance:
     """Root of Eq. (1) in T_w [K] by a safeguarded secant (:class:`SecantRoot`), one converged cycle per step.
 
     ``simulate(T_w, warm)`` runs the machine to cyclic steady state at wall temperature T_w, starting from
-    ``warm`` (the previous result; the argument ``warm`` at first) and returns a result; ``terms(result)``
+    ``warm`` (the previous result; the argument ``warm`` at first) and returns a result; ``terms(result, T_w)``
     returns ``(Q_gas_W, Q_fric_W, extra)``; ``ambient_W(T_w)`` the loss to the room [W]. The balance
     r(T) = Q_gas + Q_fric - Q_amb falls with T_w (a hotter wall takes less heat from the gas and loses more
     outside). Converged when |r| <= tol_W + rel_tol (|Q_gas| + Q_fric) (the cyclic solve's own heat noise
@@ -272,7 +272,7 @@ def solve_wall_balance(simulate: Callable[[float, Any], Any], terms: Callable[[A
     def r(T: float) -> float:
         res = simulate(T, last[0])
         last[0] = res
-        q_gas, q_fric, extra = terms(res)
+        q_gas, q_fric, extra = terms(res, T)
         q_amb = float(ambient_W(T))
         cache[T] = (res, q_gas, q_fric, q_amb, extra)
         return q_gas + q_fric - q_amb
@@ -332,7 +332,7 @@ class CycleWallBalance:
     temperature of the last cycle it was given, ``last`` that cycle's ``(q_gas, q_fric, q_amb, extra)``.
     """
 
-    def __init__(self, terms: Callable[[Any], tuple], ambient_W: Callable[[float], float], T_guess: float,
+    def __init__(self, terms: Callable[[Any, float], tuple], ambient_W: Callable[[float], float], T_guess: float,
                  T_lo: float, T_hi: float, storage_W: Callable[[Any], float] = lambda cycle: 0.0,
                  tol_W: float = TOL_W, rel_tol: float = REL_TOL, periodic: float = 1e-3, usable: float = 3e-2,
                  slope: float | None = None):
@@ -351,7 +351,7 @@ class CycleWallBalance:
 
     def __call__(self, cycle: Any) -> tuple[float | None, bool]:
         T = self.root.T
-        q_gas, q_fric, extra = self.terms(cycle)
+        q_gas, q_fric, extra = self.terms(cycle, T)
         q_amb = float(self.ambient_W(T))
         self.T_cycle, self.last = T, (q_gas, q_fric, q_amb, extra)
         rv = q_gas + q_fric - q_amb
@@ -405,7 +405,7 @@ class CycleWallBalance:
         return WallBalance(self.T_cycle, q_gas, q_fric, q_amb, self.steps + 1, result, extra, slope)
 
 
-def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Callable[[Any], float],
+def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Callable[[Any, float], float],
                  machine_data: dict, omega: float, T_guess: float, T_supply: float,
                  T_ambient: float | None = None, latent_J_kg: float = 0.0,
                  slope: float | None = None) -> tuple[float, Any, float, dict]:
@@ -416,7 +416,7 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     ``on_cycle`` (if not None) after every cycle as ``solve_cycles`` does, with the wall temperature it
     returns applied to the cycles after: first one such solve (:class:`CycleWallBalance`), then, only if
     its cycles did not close the balance, :func:`solve_wall_balance` from where it stopped.
-    ``friction_torque_of(result)`` is its friction torque [N m]; ``machine_data`` the machine file (its
+    ``friction_torque_of(result, T_w)`` is its friction torque [N m] at wall temperature T_w [K]; ``machine_data`` the machine file (its
     ``[wall_balance]``); ``omega`` [rad/s]; ``T_guess``, ``T_supply``,
     ``T_ambient`` [K]; ``latent_J_kg`` the latent heat of the wall film [J/kg] (0 for a dry gas), which
     prices the film a cycle stores or releases (:class:`CycleWallBalance`); ``slope`` [W/K] the balance's
@@ -432,9 +432,9 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
     outer = outer_surface(machine_data)
     T_amb = T_AMBIENT_DEFAULT_K if T_ambient is None else float(T_ambient)
 
-    def terms(res) -> tuple[float, float, float]:
+    def terms(res, T: float) -> tuple[float, float, float]:
         t_cycle = res.cycle_rad / omega
-        T_f = float(friction_torque_of(res))
+        T_f = float(friction_torque_of(res, T))
         return float(-np.sum(res.heat_J)) / t_cycle, T_f * omega, T_f
 
     T_lo = max(T_amb - 40.0, 250.0)

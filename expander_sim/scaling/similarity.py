@@ -48,6 +48,9 @@ _BY_KEY: dict[str, float] = {
     # so the key itself is not scaled again); T_ref_Nm is then unused, and kept as the base machine's
     # number (its range in losses/friction.py is that of a 4-5 cc machine)
     "T_ref_Nm": 0.0, "A_Pa": 0.0,
+    # its hydrodynamic share: a ratio; its reference speed at equal mean piston speed (the test's oil temperature
+    # absolute)
+    "viscous_fraction": 0.0, "rpm_visc_ref": -1.0, "T_oil_ref_K": 0.0,
     # wall balance
     "outer_area_m2": 2.0, "outer_diameter_m": 1.0, "UA_mount_W_K": 1.0, "emissivity": 0.0,
     # ratios and coefficients
@@ -245,6 +248,14 @@ def scale_data(spec: MachineSpec, lam: float, name: str | None = None,
         c = cal["seat_diameter_m"]
         c["value"] = min(max(c["value"], MIN_SEAT_DIAMETER_M), MAX_SEAT_DIAMETER_M)
         c["min"], c["max"] = MIN_SEAT_DIAMETER_M, MAX_SEAT_DIAMETER_M
+    if "viscous_fraction" in cal and "rpm_visc_ref" not in cal:
+        # the hydrodynamic share's reference speed at equal mean piston speed (its range the model's own)
+        from ..losses.friction import FRICTION_PARAMS
+
+        P = FRICTION_PARAMS["rpm_visc_ref"]
+        cal["rpm_visc_ref"] = {"value": piston_speed_rpm(P.value, lam), "min": P.min, "max": P.max,
+                               "source": f"base machine {spec.name}'s {P.value:g} rpm ({P.source}) at equal mean "
+                                         f"piston speed, lambda = {lam:.4g}"}
     _widen_ranges(data)
     data["name"] = name or f"{spec.name}_x{lam:.4g}"
     data["description"] = f"{spec.data.get('description', spec.name)}; scaled by lambda = {lam:.6g} " \

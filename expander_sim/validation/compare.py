@@ -114,11 +114,21 @@ def with_line(x: float | None, k: float | None, ua: float) -> float | None:
     return None if x is None or k is None else x - ua * k
 
 
+def table_torque(res: Result) -> float:
+    """The model's figure of the thesis's table torque [N m]: that table is the transducer reading plus the
+    motored friction (3.5.1, 'actual torque = recorded - friction'), so brake + the friction model's motored
+    torque (indicated - (running - motored friction); the indicated torque where the running friction is
+    the motored one)."""
+    return res.torque_brake_Nm + res.torque_motored_Nm
+
+
 def run_figures(res: Result) -> dict:
-    """The figures of :data:`FIGURES` and the SQA exhaust quality of one run (``exhaust_quality``: as the SQA
-    reads it, after the calibrated exhaust line; the machine's own and the line's k beside it)."""
+    """The figures of :data:`FIGURES`, the table torque's (:func:`table_torque`) and the SQA exhaust quality of
+    one run (``exhaust_quality``: as the SQA reads it, after the calibrated exhaust line; the machine's own and
+    the line's k beside it)."""
     x, k = sqa_line_figures(res)
-    return {**{f: getattr(res, f) for f in FIGURES}, "exhaust_quality": with_line(x, k, sqa_line.calibrated_ua()),
+    return {**{f: getattr(res, f) for f in FIGURES}, "torque_table_Nm": table_torque(res),
+            "exhaust_quality": with_line(x, k, sqa_line.calibrated_ua()),
             "exhaust_quality_machine": x, "sqa_dx_per_ua": k}
 
 
@@ -198,13 +208,16 @@ def torque_records(machines: Iterable[str] | None = None, spec_for: Callable | N
         simulate_rows(rows, spec_for, executor, progress, catch=True)
     out = []
     for r, fig in zip(rows, figs):
-        t_sim = fig.get("torque_indicated_Nm")
-        lo, hi = pred.interval("torque", r) if pred is not None else (None, None)
+        # the table's torque adds the motored friction to the transducer's: compared with its model figure
+        # (table_torque); the p-V torque with the indicated one
+        t_sim, t_ind = fig.get("torque_table_Nm"), fig.get("torque_indicated_Nm")
+        lo, hi = pred.interval("torque_table", r) if pred is not None else (None, None)
         extra = {"torque_brake_sim_Nm": fig.get("torque_brake_Nm"), "converged": fig.get("converged", False),
                  "mass_flow_sim_kg_s": fig.get("mass_flow_kg_s"),
                  "exhaust_quality_sim": fig.get("exhaust_quality"), "error_message": fig.get("error_message"),
                  "T_wall_K": fig.get("T_wall_K"), "torque_sim_lo_Nm": lo, "torque_sim_hi_Nm": hi,
-                 "torque_sim_gauge_Nm": pred.gauge("torque", r) if pred is not None else None}
+                 "torque_sim_gauge_Nm": pred.gauge("torque_table", r) if pred is not None else None,
+                 "torque_indicated_sim_Nm": t_ind}
         meas = r["torque_measured_Nm"]
         gt = r["torque_gt_Nm"]
         pv = r.get("torque_pv_Nm")  # the thesis's indicated torque from its measured p-V loop (Eq. 3.1/3.2)
@@ -215,7 +228,7 @@ def torque_records(machines: Iterable[str] | None = None, spec_for: Callable | N
             "error_sim": None if (meas is None or t_sim is None) else data.relative_error(t_sim, meas),
             "error_gt": None if (meas is None or gt is None) else data.relative_error(gt, meas),
             "torque_pv_Nm": pv,
-            "error_sim_vs_pv": None if (pv is None or t_sim is None) else data.relative_error(t_sim, pv),
+            "error_sim_vs_pv": None if (pv is None or t_ind is None) else data.relative_error(t_ind, pv),
             "error_pv": None if (meas is None or pv is None) else data.relative_error(pv, meas),
             "status": r["status"], "source": r["source"], **extra,
         })

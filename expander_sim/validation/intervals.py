@@ -20,7 +20,7 @@ from . import data, joint, uncertainty
 from .calibrate import calibrated_targets, condition_key, fit_plan, fit_points, residual_scale
 from .compare import simulate_tasks
 
-QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brake_Nm",
+QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brake_Nm", "torque_table": "torque_table_Nm",
                    "mass_flow": "mass_flow_kg_s", "exhaust_quality": "exhaust_quality"}
 
 
@@ -192,9 +192,17 @@ class Predictions:
         if y is None or ya is None or yb is None:
             return None, None
         variances = [uncertainty.uniform_input_variance(ya, yb)]
-        s2 = self.discrepancy.get((row["machine"], row["inlet"], row["fluid"], quantity))
+        key = (row["machine"], row["inlet"], row["fluid"])
+        s2, scale = self.discrepancy.get(key + (quantity,)), residual_scale(quantity, y)
+        if quantity == "torque_table":
+            # brake + a constant: the model's misfit on the brake torques where they were fitted (against the
+            # transducer), else on the indicated ones (against the p-V torque), at the scale that fit used
+            for kind in ("torque_brake", "torque"):
+                s2 = self.discrepancy.get(key + (kind,))
+                if s2:
+                    scale = residual_scale(kind, pr.value(kind))
+                    break
         if s2:
-            scale = residual_scale(quantity, y)
             variances.append(s2 * scale * scale)
         C = self.cov.get((row["machine"], row["inlet"]))
         if pr.params:
