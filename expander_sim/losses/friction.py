@@ -106,13 +106,24 @@ def _mean_speed(info: MachineInfo, rpm: float) -> float:
 
 def fmep_coefficients(info: MachineInfo, params: dict | None, rpm_ref: float = 600.0) -> dict:
     """The Chen-Flynn coefficients A [Pa], B, C, D after defaults; A from T_ref_Nm when not given."""
-    v = resolve(FRICTION_PARAMS, params, "friction")
+    return _coefficients(info, resolve(FRICTION_PARAMS, params, "friction"), rpm_ref)
+
+
+def _coefficients(info: MachineInfo, v: dict, rpm_ref: float = 600.0) -> dict:
+    """:func:`fmep_coefficients` from the resolved parameters ``v``."""
     B, C, D, A = v["B"], v["C_Pa_s_m"], v["D_Pa_s2_m2"], v["A_Pa"]
     if A is None:
         fmep_ref = fmep_from_torque(info, v["T_ref_Nm"])
         c_ref = _mean_speed(info, rpm_ref) if (C or D) else 0.0
         A = max(fmep_ref - B * v["p_ref_Pa"] - C * c_ref - D * c_ref ** 2, 0.0)
     return {"A_Pa": A, "B": B, "C_Pa_s_m": C, "D_Pa_s2_m2": D}
+
+
+def _chen_flynn_torque(info: MachineInfo, co: dict, p_max: float, rpm: float) -> float:
+    """FMEP x V_d x n_ch / cycle_rad [N m] of the coefficients ``co`` at p_max [Pa] and rpm [1/min]."""
+    c_m = _mean_speed(info, rpm) if (co["C_Pa_s_m"] or co["D_Pa_s2_m2"]) else 0.0
+    fmep = chen_flynn_fmep(p_max, c_m, co["A_Pa"], co["B"], co["C_Pa_s_m"], co["D_Pa_s2_m2"])
+    return fmep * info.displacement_m3 * info.n_chambers / info.cycle_rad
 
 
 def friction_torque(info: MachineInfo, params: dict | None, p_max: float, rpm: float,
@@ -123,18 +134,14 @@ def friction_torque(info: MachineInfo, params: dict | None, p_max: float, rpm: f
     speed (module docstring, "Running friction"). ``params``: overrides of FRICTION_PARAMS. Brake torque =
     indicated torque - T_f.
     """
-    co = fmep_coefficients(info, params)
-    c_m = _mean_speed(info, rpm) if (co["C_Pa_s_m"] or co["D_Pa_s2_m2"]) else 0.0
-    fmep = chen_flynn_fmep(p_max, c_m, co["A_Pa"], co["B"], co["C_Pa_s_m"], co["D_Pa_s2_m2"])
-    to_torque = info.displacement_m3 * info.n_chambers / info.cycle_rad
-    T_f = fmep * to_torque
     v = resolve(FRICTION_PARAMS, params, "friction")
+    co = _coefficients(info, v)
+    T_f = _chen_flynn_torque(info, co, p_max, rpm)
     phi = v["viscous_fraction"]
     if phi > 0.0:
-        # the motored test's Chen-Flynn torque (T_ref_Nm, or the A_Pa of a scaled machine's file)
+        # the share is of the motored test's Chen-Flynn torque (T_ref_Nm, or the A_Pa of a scaled machine's file)
         rpm_ref = v["rpm_visc_ref"]
-        c_ref = _mean_speed(info, rpm_ref) if (co["C_Pa_s_m"] or co["D_Pa_s2_m2"]) else 0.0
-        T_ref = chen_flynn_fmep(v["p_ref_Pa"], c_ref, co["A_Pa"], co["B"], co["C_Pa_s_m"], co["D_Pa_s2_m2"]) * to_torque
+        T_ref = _chen_flynn_torque(info, co, v["p_ref_Pa"], rpm_ref)
         ratio = 1.0 if T_oil is None else viscosity_ratio(T_oil, v["T_oil_ref_K"])
         T_f += phi * T_ref * (ratio * rpm / rpm_ref - 1.0)
     return T_f
@@ -142,11 +149,12 @@ def friction_torque(info: MachineInfo, params: dict | None, p_max: float, rpm: f
 
 def motored_torque(info: MachineInfo, params: dict | None) -> float:
     """The friction torque [N m] of the motored test the parameters describe: at its peak pressure
-    p_ref_Pa, speed rpm_visc_ref and oil temperature T_oil_ref_K (T_ref_Nm when A_Pa is not given). The
-    thesis added this back to its transducer readings (3.5.1: table torque = reading + motored friction), so
-    brake + motored is the model's figure of the table's torque."""
+    p_ref_Pa and speed rpm_visc_ref, with the oil at that test's temperature the hydrodynamic share is as
+    measured, so this is the Chen-Flynn torque there (T_ref_Nm when A_Pa is not given). The thesis added it
+    back to its transducer readings (3.5.1: table torque = reading + motored friction), so brake + motored is
+    the model's figure of the table's torque."""
     v = resolve(FRICTION_PARAMS, params, "friction")
-    return friction_torque(info, params, v["p_ref_Pa"], v["rpm_visc_ref"], v["T_oil_ref_K"])
+    return _chen_flynn_torque(info, _coefficients(info, v), v["p_ref_Pa"], v["rpm_visc_ref"])
 
 
 def fmep_from_torque(info: MachineInfo, T_f: float) -> float:

@@ -22,6 +22,10 @@ from .compare import simulate_tasks
 
 QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brake_Nm", "torque_table": "torque_table_Nm",
                    "mass_flow": "mass_flow_kg_s", "exhaust_quality": "exhaust_quality"}
+# the fit quantities whose misfit (Predictions.discrepancy) a prediction's interval carries, first found first:
+# the table torque is brake + a constant, so its misfit is the brake torques' where they were fitted (against the
+# transducer), else the indicated ones' (against the p-V torque)
+MISFIT_OF = {"torque_table": ("torque_brake", "torque")}
 
 
 def fitted_parameters(spec, inlet: str) -> list[dict]:
@@ -193,17 +197,12 @@ class Predictions:
             return None, None
         variances = [uncertainty.uniform_input_variance(ya, yb)]
         key = (row["machine"], row["inlet"], row["fluid"])
-        s2, scale = self.discrepancy.get(key + (quantity,)), residual_scale(quantity, y)
-        if quantity == "torque_table":
-            # brake + a constant: the model's misfit on the brake torques where they were fitted (against the
-            # transducer), else on the indicated ones (against the p-V torque), at the scale that fit used
-            for kind in ("torque_brake", "torque"):
-                s2 = self.discrepancy.get(key + (kind,))
-                if s2:
-                    scale = residual_scale(kind, pr.value(kind))
-                    break
-        if s2:
-            variances.append(s2 * scale * scale)
+        for kind in MISFIT_OF.get(quantity, (quantity,)):
+            s2 = self.discrepancy.get(key + (kind,))
+            if s2:  # at the scale that fit used
+                scale = residual_scale(kind, pr.value(kind))
+                variances.append(s2 * scale * scale)
+                break
         C = self.cov.get((row["machine"], row["inlet"]))
         if pr.params:
             g = pr.gradient(quantity)
