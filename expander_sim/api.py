@@ -64,19 +64,24 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
 @dataclass(frozen=True)
 class RunState:
     """A converged run as the start of nearby cases (:func:`run_case_state`): its end state (``warm``), the
-    :func:`case_digest` of its case and its :class:`Result`."""
+    :func:`case_digest` of its case and its :class:`Result`; the digest of what its cycles alone depend on
+    and those cycles (``solve_digest``, ``cycle``: a case that differs only in what is computed after the
+    cycles, the friction at a fixed wall, takes them as they are)."""
 
     warm: WarmStart
     digest: str
     result: Result
+    solve_digest: str = ""
+    cycle: CycleResult | None = None
 
 
-def case_digest(case: Case, options: tuple = ()) -> str:
+def case_digest(case: Case, options: tuple = (), friction: bool = True) -> str:
     """A digest of everything of ``case`` its solve and its :class:`Result` depend on: the kernel arrays, the
     starting state, the scalars of the report, and the run's ``options`` (traces, solver settings, room
     temperature). The run is deterministic, so two cases with the same digest give the same Result bit for
     bit (a finite-difference step of a parameter the case does not use: the condensation coefficient of a
-    nitrogen run)."""
+    nitrogen run). ``friction=False``: without the friction parameters, which enter the cycles only through
+    a solved wall's heat balance (the digest of a fixed-wall case's cycles alone)."""
     h = hashlib.sha256()
     for a in (*case.mach, case.y0):
         a = np.ascontiguousarray(a)
@@ -85,7 +90,8 @@ def case_digest(case: Case, options: tuple = ()) -> str:
     sm = case.sm
     scalars = (case.spec.name, case.fluid.name, case.op, case.supply, case.h_s_out, case.dh_s,
                case.supply_paths, case.exhaust_paths, case.labels, sorted(case.enabled), case.leak_names,
-               case.T_wall, case.heat_model, sorted(case.friction_params.items()), case.wall_solved, sm.info,
+               case.T_wall, case.heat_model, sorted(case.friction_params.items()) if friction else None,
+               case.wall_solved, sm.info,
                sm.timing, sm.inlet, sm.displacement_m3, sm.n_ch, options)
     if case.wall_solved:  # the wall rows are packed again at each wall temperature tried
         scalars += (sorted(case.heat_values.items()), case.spec.data.get("wall_balance"))
@@ -101,9 +107,11 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
     t0 = time.perf_counter()
     start_background_compile()  # a first run after install: the cycle kernels compile meanwhile
     case = assemble(**case_kw)
-    digest = case_digest(case, (traces, settings or SolverSettings(), T_ambient))
+    options = (traces, settings or SolverSettings(), T_ambient)
+    digest = case_digest(case, options)
     if start is not None and digest == start.digest:
         return start.result, start
+    solve_digest = case_digest(case, options, friction=case.wall_solved)
     sup, n = case.supply, case.sm.n_ch
 
     def solve_at(T_w: float | None, warm: CycleResult | None = None,
@@ -146,12 +154,13 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
         T_w, res, torque_f, balance = balance_wall(solve_at, friction_of, case.spec.data, case.mach.omega, T_w,
                                                    sup.T, T_ambient, latent_heat(case.fluid, T_w), slope)
     else:
-        res = solve_at(T_w)
+        same = start is not None and start.cycle is not None and start.solve_digest == solve_digest
+        res = start.cycle if same else solve_at(T_w)  # same cycles: only the friction differs
         torque_f = friction_of(res, T_w)
     motored = motored_torque(case.sm.info, case.friction_params) if has_friction(case) else 0.0
     result = make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance, motored)
     return result, RunState(WarmStart.of(res, T_w if case.wall_solved else None,
-                                         balance.get("wall_balance_slope_W_K")), digest, result)
+                                         balance.get("wall_balance_slope_W_K")), digest, result, solve_digest, res)
 
 
 def run_case_near(start: RunState | None, **case_kw) -> tuple[Result, RunState]:

@@ -80,3 +80,26 @@ def test_user_machine_from_a_toml_path(tmp_path: Path):
 def test_bad_heat_model_is_an_input_error():
     with pytest.raises(InputError, match="heat-model"):
         run_case(geometry="uniflow", inlet="solenoid", fluid="steam", rpm=400, heat_model="magic")
+
+
+def test_a_case_differing_only_in_friction_at_a_fixed_wall_takes_its_starts_cycles():
+    # friction enters a fixed wall's cycles nowhere (it is the shaft's, computed after them): a step of it (an
+    # interval's, a fit's column) is the start's cycles as they are, bit for bit, with its own brake torque;
+    # on a solved wall its heat enters the balance, and the cycles are solved again
+    from expander_sim.api import run_case_state
+
+    kw = dict(geometry="uniflow", fluid="nitrogen", p_supply=10e5, rpm=400.0, inlet="solenoid", T_wall=303.0)
+    base, start = run_case_state(**kw)
+    ran = []
+    res, _ = run_case_state(start=start, params={"T_ref_Nm": 0.4}, progress=lambda c, f: ran.append(c), **kw)
+    assert ran == []
+    assert res.torque_indicated_Nm == base.torque_indicated_Nm and res.mass_flow_kg_s == base.mass_flow_kg_s
+    assert res.torque_brake_Nm < base.torque_brake_Nm - 0.05  # 0.1 N m more Chen-Flynn friction
+    ran.clear()
+    other, _ = run_case_state(start=start, params={"heat_multiplier": 1.1}, progress=lambda c, f: ran.append(c), **kw)
+    assert ran and other.torque_indicated_Nm != base.torque_indicated_Nm
+    steam = dict(kw, fluid="steam", T_wall=None)  # its wall solved
+    _b, s0 = run_case_state(**steam)
+    ran.clear()
+    run_case_state(start=s0, params={"T_ref_Nm": 0.4}, progress=lambda c, f: ran.append(c), **steam)
+    assert ran  # the wall balance sees the friction heat

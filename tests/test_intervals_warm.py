@@ -27,7 +27,9 @@ from expander_sim.validation import compare, intervals, uncertainty
 TOL_HALF_WIDTH = 0.02
 PARAM_HALF_WIDTH = 0.05
 
-# one point per machine-and-inlet pair (both fluids, explicit and stiff cases, a pair without fitted parameters)
+# one point per machine-and-inlet pair (both fluids, explicit and stiff cases, and the uni-flow's injector, fitted on
+# nothing of its own: its steps are its machine's joint parameters, friction among them, which a fixed-wall run's
+# cycles do not see: exactly no change in its indicated torque and flow, warm or cold)
 POINTS = [("uniflow", "solenoid", "steam", 200), ("uniflow", "injector", "nitrogen", 700),
           ("wankel", "port", "steam", 500), ("wankel", "solenoid", "nitrogen", 400),
           ("counterflow", "solenoid", "steam", 200)]
@@ -89,7 +91,7 @@ def test_warm_started_steps_give_the_cold_started_intervals():
                 for bw, bc in zip(iw, ic):
                     assert abs(bw - bc) <= TOL_HALF_WIDTH * hw, (k, quantity, part, iw, ic)
                 checked += 1
-    assert checked == 2 * (2 * len(POINTS) - 1)  # one pair without fitted parameters
+    assert checked == 2 * 2 * len(POINTS)
 
 
 def test_a_step_the_case_does_not_use_is_the_base_run():

@@ -78,6 +78,16 @@ def test_without_drops_exactly_one_series(plan):
     assert rest.names() == plan.names()
 
 
+def test_an_inlet_without_fit_points_carries_its_machines_fitted_parts(plan):
+    # the uni-flow's injector (no 10 bar points) is the same cylinder and crank as its solenoid configuration
+    for machine, names in plan.machine_parameters.items():
+        spec = load_machine(machine)
+        fitted = [m.inlet for m in plan.members if m.machine == machine]
+        for inlet in spec.inlets:
+            for n in names:
+                assert spec.calibrated_values(inlet)[n] == spec.calibrated_values(fitted[0])[n], (machine, inlet, n)
+
+
 def test_valve_calibrated_values_apply_to_every_machine_carrying_the_valve():
     for m in ("uniflow", "wankel", "counterflow"):
         spec = load_machine(m)

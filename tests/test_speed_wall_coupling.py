@@ -222,24 +222,32 @@ def test_a_nearby_cases_slope_gives_a_newton_first_step():
 
 
 def test_a_warm_start_at_another_pressure_uses_the_slope_of_its_start():
-    # the Wankel solenoid steam point at 300 rpm solved at 10 bar, then at the boiler's 8 bar from its end
-    # state: with the start's dr/dT its wall closes in fewer cycles than with the fixed first step, on a wall
-    # within the closure band of the same balance (the torques within the cycles' own noise)
+    # the Wankel solenoid steam points solved at 10 bar, then at the boiler's 8 bar from their end states: with
+    # the start's dr/dT their walls close in fewer cycles together than with the fixed first step (a single
+    # point may tie), each on a wall within the closure band of the same balance, the torques within the
+    # cycles' own noise. Which points' searches met a settled point 1-25 K from the root (and so carry a
+    # slope) depends on the calibration; that some do is the search's
     from dataclasses import replace
 
     from expander_sim.api import RunState
     from expander_sim.validation import compare, data
 
-    row = next(r for r in data.load_torque() if (r["machine"], r["inlet"], r["fluid"], r["rpm"])
-               == ("wankel", "solenoid", "steam", 300))
-    base, start = compare.simulate_state(row)
-    assert base.wall_balance_slope_W_K is not None and base.wall_balance_slope_W_K < 0.0
-    assert start.warm.wall_slope == base.wall_balance_slope_W_K
-    seeded, _ = compare.simulate_state(row, p_supply_bar=8.0, start=start)
-    blind_start = RunState(replace(start.warm, wall_slope=None), start.digest, start.result)
-    blind, _ = compare.simulate_state(row, p_supply_bar=8.0, start=blind_start)
-    assert seeded.converged and blind.converged
-    assert seeded.cycles < blind.cycles
-    band = wb.TOL_W + wb.REL_TOL * (abs(seeded.wall_heat_gas_W) + abs(seeded.wall_heat_friction_W))
-    assert abs(seeded.wall_balance_residual_W) <= band
-    assert seeded.torque_indicated_Nm == pytest.approx(blind.torque_indicated_Nm, rel=5e-3)
+    n_seeded = n_blind = n_points = 0
+    for row in data.load_torque(machine="wankel", inlet="solenoid", fluid="steam", status="measured"):
+        base, start = compare.simulate_state(row)
+        if base.wall_balance_slope_W_K is None:
+            continue
+        n_points += 1
+        assert base.wall_balance_slope_W_K < 0.0
+        assert start.warm.wall_slope == base.wall_balance_slope_W_K
+        seeded, _ = compare.simulate_state(row, p_supply_bar=8.0, start=start)
+        blind_start = RunState(replace(start.warm, wall_slope=None), start.digest, start.result)
+        blind, _ = compare.simulate_state(row, p_supply_bar=8.0, start=blind_start)
+        assert seeded.converged and blind.converged
+        n_seeded += seeded.cycles
+        n_blind += blind.cycles
+        band = wb.TOL_W + wb.REL_TOL * (abs(seeded.wall_heat_gas_W) + abs(seeded.wall_heat_friction_W))
+        assert abs(seeded.wall_balance_residual_W) <= band
+        assert seeded.torque_indicated_Nm == pytest.approx(blind.torque_indicated_Nm, rel=5e-3)
+    assert n_points >= 2
+    assert n_seeded < n_blind

@@ -115,3 +115,25 @@ def test_settings_have_sources():
         for k, v in s[block].items():
             if isinstance(v, dict):
                 assert v.get("source"), f"{block}.{k} has no source"
+
+
+def test_an_inlet_fitted_on_nothing_carries_its_machines_joint_parameters_and_misfit():
+    # the uni-flow's injector has no 10 bar points: its interval spreads the joint fit's uncertainty of the
+    # cylinder's ring gap and friction, and at least the misfit its machine shows on the same fluid elsewhere
+    from expander_sim.validation import intervals, joint
+
+    plan = joint.load_plan()
+    spec = load_machine("uniflow")
+    assert intervals.joint_acts(plan, spec, "injector") and intervals.joint_acts(plan, spec, "solenoid")
+    pars = intervals.fitted_parameters(spec, "injector")
+    assert {q["joint"] for q in pars} == {f"uniflow{joint.SEP}{n}" for n in plan.machine_parameters["uniflow"]}
+    assert all(q["x"] == spec.calibrated_values("solenoid")[q["name"]] for q in pars)
+    pdsim = load_machine("pdsim_piston")
+    assert not intervals.joint_acts(plan, pdsim, pdsim.inlets[0])
+    pred = intervals.Predictions.__new__(intervals.Predictions)
+    pred.discrepancy = {("uniflow", "solenoid", "nitrogen", "torque"): 0.004,
+                        ("uniflow", "solenoid", "steam", "torque"): 0.09}
+    row = {"machine": "uniflow", "inlet": "injector", "fluid": "nitrogen"}
+    assert pred.misfit(row, "torque") == 0.004
+    assert pred.misfit({**row, "inlet": "solenoid"}, "torque") == 0.004
+    assert pred.misfit({**row, "fluid": "CO2"}, "torque") is None

@@ -351,14 +351,19 @@ def write_calibrated(path: Path, inlet: str, report: dict) -> None:
     begin = f"# >>> calibrated.{inlet} (written by `expsim calibrate --geometry {report['machine']} --inlet {inlet}`;" \
             " do not edit by hand)"
     end = f"# <<< calibrated.{inlet}"
-    lines = [begin,
-             f"# fitted on {', '.join(report['series'])} (torque of {', '.join(report.get('torque_series', report['series']))}; "
-             f"steam mass flow weight {report['mass_flow_weight']:g}; torque targets {report.get('targets', 'table')}); "
-             f"{report['evaluations']} evaluations, "
-             f"soft-L1 cost {report['cost']:.4g}"]
+    if report.get("shared_from"):  # the machine's own hardware, fitted on another inlet's points (joint.py)
+        lines = [begin, f"# the machine's parts this inlet shares with {report['shared_from']}, fitted there; "
+                        f"no point of this inlet was fitted"]
+    else:
+        lines = [begin,
+                 f"# fitted on {', '.join(report['series'])} (torque of {', '.join(report.get('torque_series', report['series']))}; "
+                 f"steam mass flow weight {report['mass_flow_weight']:g}; torque targets {report.get('targets', 'table')}); "
+                 f"{report['evaluations']} evaluations, "
+                 f"soft-L1 cost {report['cost']:.4g}"]
     if report.get("note"):
         lines.append(f"# {report['note']}")
-    lines.append("# residuals (sim - measured) / |measured|:")
+    if report["points"]:
+        lines.append("# residuals (sim - measured) / |measured|:")
     for p in report["points"]:
         e = "failed" if p["error"] is None else f"{100 * p['error']:+.1f} %"
         lines.append(f"#   {p['kind']:<9} {p['fluid']:<8} {p['p_supply_bar']:g} bar {p['rpm']:>5} rpm: {e}")

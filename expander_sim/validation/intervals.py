@@ -28,14 +28,24 @@ QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brak
 MISFIT_OF = {"torque_table": ("torque_brake", "torque")}
 
 
+def joint_acts(plan, spec, inlet: str) -> bool:
+    """Whether the joint fit's parameters are this pair's: a member, or an inlet of a member machine that has
+    no fit plan of its own (the uni-flow's injector: its machine's ring gap and friction, joint.write_joint)."""
+    if plan is None:
+        return False
+    if plan.member(spec.name, inlet) is not None:
+        return True
+    return inlet not in (spec.data.get("calibrate") or {}) and any(m.machine == spec.name for m in plan.members)
+
+
 def fitted_parameters(spec, inlet: str) -> list[dict]:
     """The pair's fitted parameters at their calibrated values: name (the run's), joint (the joint fit's
-    name, or the run's), x, lo, hi. A member of the joint fit (joint.py) has the joint parameters that act on
-    it; another pair its machine file's plan (empty: no fit plan)."""
+    name, or the run's), x, lo, hi. A pair the joint fit acts on (:func:`joint_acts`) has the joint
+    parameters that act on it; another pair its machine file's plan (empty: no fit plan)."""
     cal = spec.calibration_parameters()
     vals = spec.calibrated_values(inlet)
     plan = joint.load_plan()
-    if plan is not None and plan.member(spec.name, inlet) is not None:
+    if joint_acts(plan, spec, inlet):
         names = list(joint.run_names(plan, spec, inlet).items())
     elif inlet in (spec.data.get("calibrate") or {}):
         names = [(n, n) for n in fit_plan(spec, inlet)["parameters"]]
@@ -92,7 +102,7 @@ class Predictions:
         self.joint = joint.load_plan()
         self._joint_cov: tuple[list[str], np.ndarray] | None | bool = False  # not computed yet
         for machine, inlet in sorted({(k[0], k[1]) for k in points}):
-            if self.joint is not None and self.joint.member(machine, inlet) is not None:
+            if joint_acts(self.joint, specs(machine), inlet):
                 self.cov[(machine, inlet)] = self._joint_block(specs, machine, inlet)
             else:
                 self.cov[(machine, inlet)] = self._covariance(specs(machine), machine, inlet)
@@ -185,6 +195,16 @@ class Predictions:
         for k, es in by.items():
             self.discrepancy[k] = uncertainty.discrepancy_variance(es, m, n)
 
+    def misfit(self, row: dict, kind: str) -> float | None:
+        """The model's misfit variance of ``kind`` for this pair and fluid; for an inlet without fit points
+        of its own, the largest of its machine's other inlets on the same fluid: a lower bound, since that
+        inlet's own valve was fitted on nothing."""
+        own = self.discrepancy.get((row["machine"], row["inlet"], row["fluid"], kind))
+        if own is not None:
+            return own
+        other = [v for k, v in self.discrepancy.items() if (k[0], k[2], k[3]) == (row["machine"], row["fluid"], kind)]
+        return max(other) if other else None
+
     def interval(self, quantity: str, row: dict) -> tuple[float | None, float | None]:
         """The 95 % prediction interval (None, None where a run it needs failed): the supply pressure's
         range, the parameters' covariance and the model's own misfit on the fit points of this quantity in
@@ -196,9 +216,8 @@ class Predictions:
         if y is None or ya is None or yb is None:
             return None, None
         variances = [uncertainty.uniform_input_variance(ya, yb)]
-        key = (row["machine"], row["inlet"], row["fluid"])
         for kind in MISFIT_OF.get(quantity, (quantity,)):
-            s2 = self.discrepancy.get(key + (kind,))
+            s2 = self.misfit(row, kind)
             if s2:  # at the scale that fit used
                 scale = residual_scale(kind, pr.value(kind))
                 variances.append(s2 * scale * scale)

@@ -244,6 +244,16 @@ def write_joint(plan: JointPlan, report: dict) -> None:
                                               "mass_flow_weight": plan.mass_flow_weight, "targets": plan.targets,
                                               "evaluations": report["evaluations"], "cost": report["cost"],
                                               "parameters": own, "points": pts, "note": head})
+    for machine, names in plan.machine_parameters.items():
+        # the same machine on an inlet the plan has no points of (the uni-flow's injector): its own parts (ring
+        # gap, friction) are the fitted ones, not the file's starting values
+        spec = load_machine(machine)
+        fitted_on = [m.label for m in plan.members if m.machine == machine]
+        for inlet in spec.inlets:
+            if plan.member(machine, inlet) is None and fitted_on:
+                write_calibrated(spec.path, inlet, {"machine": machine, "shared_from": ", ".join(fitted_on),
+                                                    "parameters": {n: vals[f"{machine}{SEP}{n}"] for n in names},
+                                                    "points": [], "note": head})
     for v, ns in plan.valve_parameters.items():
         path = valves_dir() / f"{v}.toml"
         write_valve_calibrated(path, {n: vals[f"{v}{SEP}{n}"] for n in ns}, head)
