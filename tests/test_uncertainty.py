@@ -124,12 +124,12 @@ def test_an_inlet_fitted_on_nothing_carries_its_machines_joint_parameters_and_mi
 
     plan = joint.load_plan()
     spec = load_machine("uniflow")
-    assert intervals.joint_acts(plan, spec, "injector") and intervals.joint_acts(plan, spec, "solenoid")
+    assert joint.acts_on(plan, spec, "injector") and joint.acts_on(plan, spec, "solenoid")
     pars = intervals.fitted_parameters(spec, "injector")
     assert {q["joint"] for q in pars} == {f"uniflow{joint.SEP}{n}" for n in plan.machine_parameters["uniflow"]}
     assert all(q["x"] == spec.calibrated_values("solenoid")[q["name"]] for q in pars)
     pdsim = load_machine("pdsim_piston")
-    assert not intervals.joint_acts(plan, pdsim, pdsim.inlets[0])
+    assert not joint.acts_on(plan, pdsim, pdsim.inlets[0])
     pred = intervals.Predictions.__new__(intervals.Predictions)
     pred.discrepancy = {("uniflow", "solenoid", "nitrogen", "torque"): 0.004,
                         ("uniflow", "solenoid", "steam", "torque"): 0.09}

@@ -28,24 +28,14 @@ QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brak
 MISFIT_OF = {"torque_table": ("torque_brake", "torque")}
 
 
-def joint_acts(plan, spec, inlet: str) -> bool:
-    """Whether the joint fit's parameters are this pair's: a member, or an inlet of a member machine that has
-    no fit plan of its own (the uni-flow's injector: its machine's ring gap and friction, joint.write_joint)."""
-    if plan is None:
-        return False
-    if plan.member(spec.name, inlet) is not None:
-        return True
-    return inlet not in (spec.data.get("calibrate") or {}) and any(m.machine == spec.name for m in plan.members)
-
-
 def fitted_parameters(spec, inlet: str) -> list[dict]:
     """The pair's fitted parameters at their calibrated values: name (the run's), joint (the joint fit's
-    name, or the run's), x, lo, hi. A pair the joint fit acts on (:func:`joint_acts`) has the joint
+    name, or the run's), x, lo, hi. A pair the joint fit acts on (:func:`joint.acts_on`) has the joint
     parameters that act on it; another pair its machine file's plan (empty: no fit plan)."""
     cal = spec.calibration_parameters()
     vals = spec.calibrated_values(inlet)
     plan = joint.load_plan()
-    if joint_acts(plan, spec, inlet):
+    if joint.acts_on(plan, spec, inlet):
         names = list(joint.run_names(plan, spec, inlet).items())
     elif inlet in (spec.data.get("calibrate") or {}):
         names = [(n, n) for n in fit_plan(spec, inlet)["parameters"]]
@@ -102,7 +92,7 @@ class Predictions:
         self.joint = joint.load_plan()
         self._joint_cov: tuple[list[str], np.ndarray] | None | bool = False  # not computed yet
         for machine, inlet in sorted({(k[0], k[1]) for k in points}):
-            if joint_acts(self.joint, specs(machine), inlet):
+            if joint.acts_on(self.joint, specs(machine), inlet):
                 self.cov[(machine, inlet)] = self._joint_block(specs, machine, inlet)
             else:
                 self.cov[(machine, inlet)] = self._covariance(specs(machine), machine, inlet)

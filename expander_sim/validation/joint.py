@@ -133,6 +133,16 @@ def pair_uses_valve(spec, inlet: str, valve: str) -> bool:
     return inlet == valve or spec.data.get("exhaust_valve") == valve
 
 
+def acts_on(plan: JointPlan | None, spec, inlet: str) -> bool:
+    """Whether the joint fit's parameters are this pair's: a member, or an inlet of a member machine that has
+    no fit plan of its own (the uni-flow's injector: its machine's ring gap and friction, :func:`write_joint`)."""
+    if plan is None:
+        return False
+    if plan.member(spec.name, inlet) is not None:
+        return True
+    return inlet not in (spec.data.get("calibrate") or {}) and any(m.machine == spec.name for m in plan.members)
+
+
 def run_names(plan: JointPlan, spec, inlet: str) -> dict[str, str]:
     """Joint name -> the calibration parameter name a run of this pair takes (only those that act on it)."""
     out = {}
@@ -248,10 +258,10 @@ def write_joint(plan: JointPlan, report: dict) -> None:
         # the same machine on an inlet the plan has no points of (the uni-flow's injector): its own parts (ring
         # gap, friction) are the fitted ones, not the file's starting values
         spec = load_machine(machine)
-        fitted_on = [m.label for m in plan.members if m.machine == machine]
+        fitted_on = ", ".join(m.label for m in plan.members if m.machine == machine)
         for inlet in spec.inlets:
-            if plan.member(machine, inlet) is None and fitted_on:
-                write_calibrated(spec.path, inlet, {"machine": machine, "shared_from": ", ".join(fitted_on),
+            if plan.member(machine, inlet) is None and acts_on(plan, spec, inlet):
+                write_calibrated(spec.path, inlet, {"machine": machine, "shared_from": fitted_on,
                                                     "parameters": {n: vals[f"{machine}{SEP}{n}"] for n in names},
                                                     "points": [], "note": head})
     for v, ns in plan.valve_parameters.items():
