@@ -348,8 +348,8 @@ class _Budget(Exception):
 
 def write_calibrated(path: Path, inlet: str, report: dict) -> None:
     """Replace (or append) the ``[calibrated.<inlet>]`` block of a machine file, between markers."""
-    begin = f"# >>> calibrated.{inlet} (written by `expsim calibrate --geometry {report['machine']} --inlet {inlet}`;" \
-            " do not edit by hand)"
+    writer = report.get("writer") or f"expsim calibrate --geometry {report['machine']} --inlet {inlet}"
+    begin = f"# >>> calibrated.{inlet} (written by `{writer}`; do not edit by hand)"
     end = f"# <<< calibrated.{inlet}"
     if report.get("shared_from"):  # the machine's own hardware, fitted on another inlet's points (joint.py)
         lines = [begin, f"# the machine's parts this inlet shares with {report['shared_from']}, fitted there; "

@@ -240,6 +240,9 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     return report
 
 
+WRITER = "expsim calibrate --joint"  # the command named in the blocks it writes
+
+
 def write_joint(plan: JointPlan, report: dict) -> None:
     """The valve values into each valve file's ``[calibrated]``, each machine's into its members' blocks."""
     vals = report["parameters"]
@@ -250,7 +253,8 @@ def write_joint(plan: JointPlan, report: dict) -> None:
         spec = load_machine(m.machine)
         own = {n: vals[f"{m.machine}{SEP}{n}"] for n in plan.machine_parameters.get(m.machine, ())}
         pts = [p for p in report["points"] if (p["machine"], p["inlet"]) == (m.machine, m.inlet)]
-        write_calibrated(spec.path, m.inlet, {"machine": m.machine, "series": [f"{f}:{p:g}" for f, p in m.series],
+        write_calibrated(spec.path, m.inlet, {"machine": m.machine, "writer": WRITER,
+                                              "series": [f"{f}:{p:g}" for f, p in m.series],
                                               "mass_flow_weight": plan.mass_flow_weight, "targets": plan.targets,
                                               "evaluations": report["evaluations"], "cost": report["cost"],
                                               "parameters": own, "points": pts, "note": head})
@@ -261,7 +265,7 @@ def write_joint(plan: JointPlan, report: dict) -> None:
         fitted_on = ", ".join(m.label for m in plan.members if m.machine == machine)
         for inlet in spec.inlets:
             if plan.member(machine, inlet) is None and acts_on(plan, spec, inlet):
-                write_calibrated(spec.path, inlet, {"machine": machine, "shared_from": fitted_on,
+                write_calibrated(spec.path, inlet, {"machine": machine, "writer": WRITER, "shared_from": fitted_on,
                                                     "parameters": {n: vals[f"{machine}{SEP}{n}"] for n in names},
                                                     "points": [], "note": head})
     for v, ns in plan.valve_parameters.items():
@@ -274,7 +278,7 @@ def write_joint(plan: JointPlan, report: dict) -> None:
 
 def write_valve_calibrated(path: Path, values: dict[str, float], note: str) -> None:
     """Replace (or append) the ``[calibrated]`` block of a valve file, between markers."""
-    begin = "# >>> calibrated (written by `expsim calibrate --joint`; do not edit by hand)"
+    begin = f"# >>> calibrated (written by `{WRITER}`; do not edit by hand)"
     end = "# <<< calibrated"
     lines = [begin, f"# {note}", "[calibrated]"] + [f"{n} = {v:.6g}" for n, v in values.items()] + [end]
     replace_block(path, begin, end, "\n".join(lines) + "\n")
