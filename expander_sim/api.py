@@ -64,9 +64,9 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
 @dataclass(frozen=True)
 class RunState:
     """A converged run as the start of nearby cases (:func:`run_case_state`): its end state (``warm``), the
-    :func:`case_digest` of its case and its :class:`Result`; the digest of what its cycles alone depend on
-    and those cycles (``solve_digest``, ``cycle``: a case that differs only in what is computed after the
-    cycles, the friction at a fixed wall, takes them as they are)."""
+    :func:`case_digest` of its case and its :class:`Result`; its :func:`cycle_digest` and those cycles
+    (``solve_digest``, ``cycle``: a case that differs only in what is computed after the cycles, the friction
+    at a fixed wall, takes them as they are)."""
 
     warm: WarmStart
     digest: str
@@ -75,13 +75,11 @@ class RunState:
     cycle: CycleResult | None = None
 
 
-def case_digest(case: Case, options: tuple = (), friction: bool = True) -> str:
-    """A digest of everything of ``case`` its solve and its :class:`Result` depend on: the kernel arrays, the
-    starting state, the scalars of the report, and the run's ``options`` (traces, solver settings, room
-    temperature). The run is deterministic, so two cases with the same digest give the same Result bit for
-    bit (a finite-difference step of a parameter the case does not use: the condensation coefficient of a
-    nitrogen run). ``friction=False``: without the friction parameters, which enter the cycles only through
-    a solved wall's heat balance (the digest of a fixed-wall case's cycles alone)."""
+def cycle_digest(case: Case, options: tuple = ()) -> str:
+    """A digest of everything ``case``'s cycles depend on: the kernel arrays, the starting state, the scalars
+    of the report, and the run's ``options`` (traces, solver settings, room temperature); the friction
+    parameters only where the wall is solved (their heat enters its balance; at a fixed wall friction is
+    computed after the cycles)."""
     h = hashlib.sha256()
     for a in (*case.mach, case.y0):
         a = np.ascontiguousarray(a)
@@ -90,13 +88,21 @@ def case_digest(case: Case, options: tuple = (), friction: bool = True) -> str:
     sm = case.sm
     scalars = (case.spec.name, case.fluid.name, case.op, case.supply, case.h_s_out, case.dh_s,
                case.supply_paths, case.exhaust_paths, case.labels, sorted(case.enabled), case.leak_names,
-               case.T_wall, case.heat_model, sorted(case.friction_params.items()) if friction else None,
-               case.wall_solved, sm.info,
-               sm.timing, sm.inlet, sm.displacement_m3, sm.n_ch, options)
+               case.T_wall, case.heat_model, sorted(case.friction_params.items()) if case.wall_solved else None,
+               case.wall_solved, sm.info, sm.timing, sm.inlet, sm.displacement_m3, sm.n_ch, options)
     if case.wall_solved:  # the wall rows are packed again at each wall temperature tried
         scalars += (sorted(case.heat_values.items()), case.spec.data.get("wall_balance"))
     h.update(repr(scalars).encode())
     return h.hexdigest()
+
+
+def case_digest(case: Case, options: tuple = (), cycles: str | None = None) -> str:
+    """A digest of everything ``case``'s solve and its :class:`Result` depend on: its :func:`cycle_digest`
+    (``cycles``, if already computed) and the friction parameters. The run is deterministic, so two cases with
+    the same digest give the same Result bit for bit (a finite-difference step of a parameter the case does
+    not use: the condensation coefficient of a nitrogen run)."""
+    cycles = cycle_digest(case, options) if cycles is None else cycles
+    return hashlib.sha256(f"{cycles}{sorted(case.friction_params.items())!r}".encode()).hexdigest()
 
 
 def run_case_state(start: RunState | None = None, traces: bool = False, settings: SolverSettings | None = None,
@@ -108,10 +114,10 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
     start_background_compile()  # a first run after install: the cycle kernels compile meanwhile
     case = assemble(**case_kw)
     options = (traces, settings or SolverSettings(), T_ambient)
-    digest = case_digest(case, options)
+    solve_digest = cycle_digest(case, options)
+    digest = case_digest(case, options, solve_digest)
     if start is not None and digest == start.digest:
         return start.result, start
-    solve_digest = case_digest(case, options, friction=case.wall_solved)
     sup, n = case.supply, case.sm.n_ch
 
     def solve_at(T_w: float | None, warm: CycleResult | None = None,

@@ -140,11 +140,14 @@ def friction_torque(info: MachineInfo, params: dict | None, p_max: float, rpm: f
     phi = v["viscous_fraction"]
     if phi > 0.0:
         # the share is of the motored test's Chen-Flynn torque (T_ref_Nm, or the A_Pa of a scaled machine's file)
-        rpm_ref = v["rpm_visc_ref"]
-        T_ref = _chen_flynn_torque(info, co, v["p_ref_Pa"], rpm_ref)
         ratio = 1.0 if T_oil is None else viscosity_ratio(T_oil, v["T_oil_ref_K"])
-        T_f += phi * T_ref * (ratio * rpm / rpm_ref - 1.0)
+        T_f += phi * _motored(info, co, v) * (ratio * rpm / v["rpm_visc_ref"] - 1.0)
     return T_f
+
+
+def _motored(info: MachineInfo, co: dict, v: dict) -> float:
+    """The Chen-Flynn torque [N m] of the coefficients ``co`` at the motored test's peak pressure and speed."""
+    return _chen_flynn_torque(info, co, v["p_ref_Pa"], v["rpm_visc_ref"])
 
 
 def motored_torque(info: MachineInfo, params: dict | None) -> float:
@@ -154,7 +157,7 @@ def motored_torque(info: MachineInfo, params: dict | None) -> float:
     back to its transducer readings (3.5.1: table torque = reading + motored friction), so brake + motored is
     the model's figure of the table's torque."""
     v = resolve(FRICTION_PARAMS, params, "friction")
-    return _chen_flynn_torque(info, _coefficients(info, v), v["p_ref_Pa"], v["rpm_visc_ref"])
+    return _motored(info, _coefficients(info, v), v)
 
 
 def fmep_from_torque(info: MachineInfo, T_f: float) -> float:
