@@ -251,6 +251,12 @@ def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, 
         es = "" if d["error_abs"] is None else f" ({d['error_abs']:+.4f})"
         print(f"  {d['machine']:<11} {d['inlet']:<8} {d['rpm']:5d} rpm: measured {d['x_measured']:.4f}, "
               f"expsim {xs}{ci}{es}")
+    for what, recs_q in (("steam mass flows", mass), ("exhaust dryness", dry)):
+        c = intervals.coverage(recs_q, recs_q[0]["quantity"]) if recs_q else {"n": 0}
+        if c["n"]:
+            print(f"95 % intervals: {c['n_inside']}/{c['n']} measured {what} inside, median half-width "
+                  f"{100 * c['median_half_width']:.1f} % of the measured" + (" (log-normal)" if recs_q[0]["quantity"]
+                                                                              in intervals.LOG_QUANTITIES else ""))
     g = gate_counts()
     print(f"\ngated (tests/test_validation.py): {g['torque']} torque points (+-5 %), {g['mass_flow']} steam mass "
           f"flows (+-15 %), {g['exhaust_quality']} exhaust dryness (+-0.02); known misses (strict xfail, "

@@ -137,3 +137,45 @@ def test_an_inlet_fitted_on_nothing_carries_its_machines_joint_parameters_and_mi
     assert pred.misfit(row, "torque") == 0.004
     assert pred.misfit({**row, "inlet": "solenoid"}, "torque") == 0.004
     assert pred.misfit({**row, "fluid": "CO2"}, "torque") is None
+
+
+def test_log_interval_covers_multiplicative_errors_and_stays_positive():
+    # Monte Carlo: measurements scatter about the model by a factor exp(N(0, 0.6^2)) (the size of the
+    # uni-flow's steam mass-flow misses, ln 0.46 = -0.78); the log-normal interval with that s holds ~95 % of
+    # them and never reaches zero, where the symmetric interval of the same relative size, y (1 -+ z 0.6), does
+    rng = np.random.default_rng(7)
+    z, s, y = 1.959964, 0.6, 2.0e-4
+    lo, hi = uncertainty.log_interval(y, [s * s], z)
+    meas = y * np.exp(rng.normal(0.0, s, 20000))
+    assert 0.94 <= np.mean((meas >= lo) & (meas <= hi)) <= 0.96
+    assert lo > 0.0 and lo * hi == pytest.approx(y * y)
+    assert uncertainty.interval(y, [(s * y) ** 2], z)[0] < 0.0
+    with pytest.raises(ValueError):
+        uncertainty.log_interval(0.0, [s * s], z)
+
+
+def test_a_mass_flow_interval_is_log_normal_about_the_prediction():
+    # the prediction's interval takes the misfit of ln(sim / measured) of its series' fit points, the
+    # pressure ends in ln y and the parameters' sensitivities relative to y; a torque stays linear
+    from expander_sim.validation import intervals
+    from expander_sim.validation.calibrate import condition_key
+
+    row = {"machine": "uniflow", "inlet": "solenoid", "fluid": "steam", "p_supply_bar": 10, "rpm": 300}
+    pr = intervals.PointRuns(row=row, base={"mass_flow_kg_s": 2e-4, "torque_indicated_Nm": 0.4},
+                             p_lo={"mass_flow_kg_s": 1.8e-4, "torque_indicated_Nm": 0.36},
+                             p_hi={"mass_flow_kg_s": 2.2e-4, "torque_indicated_Nm": 0.44})
+    pred = intervals.Predictions.__new__(intervals.Predictions)
+    pred.points, pred.z, pred.cov = {condition_key(row): pr}, 1.959964, {}
+    pred.discrepancy, pred.log_discrepancy = {}, {}
+    errors = [({"row": row, "kind": "mass_flow"}, e) for e in (-0.54, -0.52, -0.08, 0.02)]
+    errors += [({"row": row, "kind": "torque"}, e) for e in (-0.54, -0.52, -0.08, 0.02)]
+    pred._store_discrepancy(errors, 8, 0)
+    s2 = np.mean(np.log1p([-0.54, -0.52, -0.08, 0.02]) ** 2)
+    assert pred.log_discrepancy[("uniflow", "solenoid", "steam", "mass_flow")] == pytest.approx(s2)
+    assert ("uniflow", "solenoid", "steam", "torque") not in pred.log_discrepancy
+    lo, hi = pred.interval("mass_flow", row)
+    s = np.sqrt(s2 + (np.log(2.2e-4) - np.log(1.8e-4)) ** 2 / 12)
+    assert (lo, hi) == pytest.approx((2e-4 * np.exp(-1.959964 * s), 2e-4 * np.exp(1.959964 * s)))
+    tlo, thi = pred.interval("torque", row)
+    hw = 1.959964 * np.sqrt(np.mean(np.square([-0.54, -0.52, -0.08, 0.02])) * 0.4 ** 2 + 0.08 ** 2 / 12)
+    assert (tlo, thi) == pytest.approx((0.4 - hw, 0.4 + hw))

@@ -6,7 +6,8 @@ machine-and-valve pair moved by a finite-difference step, at both ends of its su
 p + p_atm (the gauge reading, a separate sensitivity). From these: the sensitivities g = dy/dx of each
 prediction, each pair's parameter covariance from its calibration points (the same runs: a calibration
 point is a validation point), the model's own misfit variance s^2 on those points per quantity, and the
-prediction interval y -+ z sqrt(g^T C g + var_p + s^2 scale^2) (uncertainty.py). The numbers
+prediction interval y -+ z sqrt(g^T C g + var_p + s^2 scale^2) (uncertainty.py); for a quantity that is
+positive by nature (:data:`LOG_QUANTITIES`) the same terms of ln y, the interval y exp(-+ z s). The numbers
 come from ``validation_data/uncertainty.toml``.
 """
 from __future__ import annotations
@@ -26,6 +27,11 @@ QUANTITY_FIGURE = {"torque": "torque_indicated_Nm", "torque_brake": "torque_brak
 # the table torque is brake + a constant, so its misfit is the brake torques' where they were fitted (against the
 # transducer), else the indicated ones' (against the p-V torque)
 MISFIT_OF = {"torque_table": ("torque_brake", "torque")}
+# quantities whose interval is log-normal (uncertainty.log_interval): the mass flow is positive and the model's
+# misses of it reach -55 % (the uni-flow at 300-400 rpm), where a symmetric interval of that size reaches below
+# zero; a torque can be negative (a machine run slower than its friction allows) and the dryness misses by a few
+# per cent of a value bounded near 1, so both stay linear
+LOG_QUANTITIES = ("mass_flow",)
 
 
 def fitted_parameters(spec, inlet: str) -> list[dict]:
@@ -87,8 +93,10 @@ class Predictions:
         self.z = settings["confidence"]["z"]
         self.cov: dict[tuple, np.ndarray | None] = {}
         self.cov_info: dict[tuple, dict] = {}
-        # (machine, inlet, fluid, quantity) -> the model's own relative misfit variance on its fit points
+        # (machine, inlet, fluid, quantity) -> the model's own relative misfit variance on its fit points, and
+        # for the LOG_QUANTITIES that of ln(sim / measured)
         self.discrepancy: dict[tuple, float] = {}
+        self.log_discrepancy: dict[tuple, float] = {}
         self.joint = joint.load_plan()
         self._joint_cov: tuple[list[str], np.ndarray] | None | bool = False  # not computed yet
         for machine, inlet in sorted({(k[0], k[1]) for k in points}):
@@ -184,32 +192,44 @@ class Predictions:
             by.setdefault((r["machine"], r["inlet"], r["fluid"], p["kind"]), []).append(e)
         for k, es in by.items():
             self.discrepancy[k] = uncertainty.discrepancy_variance(es, m, n)
+            # a positive quantity's scale is its measurement, so sim / measured = 1 + e
+            if k[3] in LOG_QUANTITIES and all(1.0 + e > 0.0 for e in es):
+                self.log_discrepancy[k] = uncertainty.discrepancy_variance(np.log1p(es), m, n)
 
-    def misfit(self, row: dict, kind: str) -> float | None:
-        """The model's misfit variance of ``kind`` for this pair and fluid; for an inlet without fit points
-        of its own, the largest of its machine's other inlets on the same fluid: a lower bound, since that
-        inlet's own valve was fitted on nothing."""
-        own = self.discrepancy.get((row["machine"], row["inlet"], row["fluid"], kind))
+    def misfit(self, row: dict, kind: str, log: bool = False) -> float | None:
+        """The model's misfit variance of ``kind`` (``log``: of its logarithm) for this pair and fluid; for an
+        inlet without fit points of its own, the largest of its machine's other inlets on the same fluid: a
+        lower bound, since that inlet's own valve was fitted on nothing."""
+        table = self.log_discrepancy if log else self.discrepancy
+        own = table.get((row["machine"], row["inlet"], row["fluid"], kind))
         if own is not None:
             return own
-        other = [v for k, v in self.discrepancy.items() if (k[0], k[2], k[3]) == (row["machine"], row["fluid"], kind)]
+        other = [v for k, v in table.items() if (k[0], k[2], k[3]) == (row["machine"], row["fluid"], kind)]
         return max(other) if other else None
 
     def interval(self, quantity: str, row: dict) -> tuple[float | None, float | None]:
         """The 95 % prediction interval (None, None where a run it needs failed): the supply pressure's
         range, the parameters' covariance and the model's own misfit on the fit points of this quantity in
         the same pair and fluid (uncertainty.discrepancy_variance, relative to the scale the fit used,
-        calibrate.residual_scale of the prediction)."""
+        calibrate.residual_scale of the prediction). A :data:`LOG_QUANTITIES` figure, where it and its
+        pressure ends are positive, takes the same terms in ln y (the misfit of ln(sim / measured), the
+        sensitivities g / y) and the log-normal interval; a series with a non-positive fit prediction has no
+        log misfit and lends its relative one (the variance of ln y to first order)."""
         pr = self.points[condition_key(row)]
         y = pr.value(quantity)
         ya, yb = pr.value(quantity, pr.p_lo), pr.value(quantity, pr.p_hi)
         if y is None or ya is None or yb is None:
             return None, None
-        variances = [uncertainty.uniform_input_variance(ya, yb)]
+        log = quantity in LOG_QUANTITIES and min(y, ya, yb) > 0.0
+        variances = [uncertainty.uniform_input_variance(*(np.log([ya, yb]) if log else (ya, yb)))]
         for kind in MISFIT_OF.get(quantity, (quantity,)):
+            s2 = self.misfit(row, kind, log=True) if log else None
+            if s2 is not None:
+                variances.append(s2)
+                break
             s2 = self.misfit(row, kind)
             if s2:  # at the scale that fit used
-                scale = residual_scale(kind, pr.value(kind))
+                scale = 1.0 if log else residual_scale(kind, pr.value(kind))
                 variances.append(s2 * scale * scale)
                 break
         C = self.cov.get((row["machine"], row["inlet"]))
@@ -217,8 +237,8 @@ class Predictions:
             g = pr.gradient(quantity)
             if g is None or C is None:
                 return None, None
-            variances.append(uncertainty.linear_variance(g, C))
-        return uncertainty.interval(y, variances, self.z)
+            variances.append(uncertainty.linear_variance(g / y if log else g, C))
+        return uncertainty.log_interval(y, variances, self.z) if log else uncertainty.interval(y, variances, self.z)
 
     def gauge(self, quantity: str, row: dict) -> float | None:
         """The prediction with the supply pressure read as gauge (p + p_atm): a stated sensitivity."""
@@ -318,11 +338,16 @@ def run_predictions(rows: list[dict], specs: Callable, executor=None, progress: 
     return Predictions(points, settings, specs)
 
 
-def coverage(records: list[dict]) -> dict:
-    """Share of measured torques inside their interval and the median relative half-width (of |measured|)."""
-    rs = [r for r in records if r.get("quantity") == "torque" and r["torque_measured_Nm"] is not None
-          and r.get("torque_sim_lo_Nm") is not None]
-    inside = [r["torque_sim_lo_Nm"] <= r["torque_measured_Nm"] <= r["torque_sim_hi_Nm"] for r in rs]
-    hw = [(r["torque_sim_hi_Nm"] - r["torque_sim_lo_Nm"]) / 2 / abs(r["torque_measured_Nm"]) for r in rs]
+# the keys of a record's measured value and interval, by quantity (the --json contract's)
+RECORD_KEYS = {"torque": ("torque_measured_Nm", "torque_sim_lo_Nm", "torque_sim_hi_Nm")}
+
+
+def coverage(records: list[dict], quantity: str = "torque") -> dict:
+    """Share of the measured ``quantity`` values inside their interval and the median relative half-width
+    (of |measured|)."""
+    meas, lo, hi = RECORD_KEYS.get(quantity, ("measured", "sim_lo", "sim_hi"))
+    rs = [r for r in records if r.get("quantity") == quantity and r[meas] is not None and r.get(lo) is not None]
+    inside = [r[lo] <= r[meas] <= r[hi] for r in rs]
+    hw = [(r[hi] - r[lo]) / 2 / abs(r[meas]) for r in rs]
     return {"n": len(rs), "n_inside": int(sum(inside)), "share_inside": (sum(inside) / len(rs)) if rs else None,
             "median_half_width": float(np.median(hw)) if hw else None}

@@ -83,6 +83,18 @@ def interval(y: float, variances: Sequence[float], z: float) -> tuple[float, flo
     return y - hw, y + hw
 
 
+def log_interval(y: float, log_variances: Sequence[float], z: float) -> tuple[float, float]:
+    """The interval of a positive quantity whose errors are multiplicative (log-normal): ln y -+ z s with s^2
+    the sum of independent variances of ln y, i.e. y exp(-z s) to y exp(z s). Never below zero, and asymmetric
+    as relative errors of tens of per cent are: a prediction half the measurement (ln 0.5 = -0.69) and one
+    twice it (+0.69) are misses of one size (Limpert, Stahel & Abbt, "Log-normal distributions across the
+    sciences", BioScience 51 (2001) 341, doi:10.1641/0006-3568(2001)051[0341:LNDATS]2.0.CO;2)."""
+    if not y > 0.0:
+        raise ValueError(f"a log-normal interval needs a positive value (got {y})")
+    s = math.sqrt(sum(log_variances))
+    return y * math.exp(-z * s), y * math.exp(z * s)
+
+
 def near_bound(x: float, lo: float, hi: float, fraction: float) -> str | None:
     """'min' or 'max' when x lies within ``fraction`` of the range from that bound, else None."""
     span = hi - lo
