@@ -104,7 +104,7 @@ def gate_counts() -> dict:
 def cmd_validate(a: argparse.Namespace) -> int:
     from .executor import Executor
     from .progress import Progress
-    from .validation import compare, intervals
+    from .validation import compare, intervals, summary
 
     if a.cross:
         return cmd_cross(a)
@@ -116,6 +116,8 @@ def cmd_validate(a: argparse.Namespace) -> int:
         with Progress(n_runs, "validate", quiet=a.quiet) as bar:
             pred = intervals.run_predictions(rows, specs, executor=ex, progress=lambda i, n, r: bar.update(
                 f"{r['machine']} {r['inlet']} {r['fluid']} {r['rpm']} rpm"))
+        # the maximum powers outside the torque tables: text report only (the JSON list is the tables')
+        powers = [] if a.json else summary.summary_records(specs, ex, machines=a.machine)
     recs = compare.torque_records(machines=a.machine, pred=pred)
     mass = compare.mass_flow_records(pred=pred, machines=a.machine)
     dry = compare.dryness_records(pred=pred, machines=a.machine)
@@ -133,7 +135,7 @@ def cmd_validate(a: argparse.Namespace) -> int:
         print(json.dumps([{k: r[k] for k in TORQUE_JSON_KEYS} for r in recs]
                          + [{k: r[k] for k in QUANTITY_JSON_KEYS} for r in mass + dry]))
         return 0
-    print_validation(recs, mass, dry, pred, warnings)
+    print_validation(recs, mass, dry, pred, warnings, powers)
     return 0
 
 
@@ -190,8 +192,9 @@ def cmd_cross(a: argparse.Namespace) -> int:
     return 0
 
 
-def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, warnings: list[str]) -> None:
-    """The text report of ``expsim validate``."""
+def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, warnings: list[str],
+                     powers: list[dict] = ()) -> None:
+    """The text report of ``expsim validate``; ``powers``: validation/summary.py's records."""
     from .validation import compare, intervals
 
     f = compare.fmt_pct
@@ -257,6 +260,13 @@ def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, 
             print(f"95 % intervals: {c['n_inside']}/{c['n']} measured {what} inside, median half-width "
                   f"{100 * c['median_half_width']:.1f} % of the measured" + (" (log-normal)" if recs_q[0]["quantity"]
                                                                               in intervals.LOG_QUANTITIES else ""))
+    if powers:
+        print("\nmaximum powers at speeds the torque tables do not cover (Table 3-10, App. Table 16; torque = P/omega; "
+              "not fitted, not gated; validation/summary.py):")
+    for s in powers:
+        sim = "failed" if s["sim"] is None else f"{s['sim']:.4f} N m ({s['power_sim_W']:.1f} W)"
+        print(f"  {s['machine']:<11} {s['inlet']:<8} {s['fluid']:<8} {s['p_supply_bar']:4.0f} bar {s['rpm']:5.0f} rpm: "
+              f"measured {s['measured']:.4f} N m ({s['power_measured_W']:.2f} W), expsim {sim} ({f(s['error_sim'])})")
     g = gate_counts()
     print(f"\ngated (tests/test_validation.py): {g['torque']} torque points (+-5 %), {g['mass_flow']} steam mass "
           f"flows (+-15 %), {g['exhaust_quality']} exhaust dryness (+-0.02); known misses (strict xfail, "
