@@ -78,6 +78,24 @@ def test_without_drops_exactly_one_series(plan):
     assert rest.names() == plan.names()
 
 
+def test_maximum_powers_outside_the_tables_are_fit_points_of_their_series(plan):
+    # the Wankel ports' Table 3-10 / App. Table 16 powers at 1500-2000 rpm: the table torque P / omega of the
+    # model against them; left out with their series, kept when another series is left out
+    from expander_sim.validation import summary
+
+    def powers(p):
+        return {(q["row"]["fluid"], float(q["row"]["p_supply_bar"]), q["row"]["rpm"]): q["meas"]
+                for q in joint.fit_points(p) if q["kind"] == "torque_table"}
+
+    want = {(f.fluid, f.p_supply_bar, f.rpm): f.torque_Nm for f in summary.outside_powers(["wankel"])}
+    assert powers(plan) == want and len(want) == 3
+    assert set(powers(plan.without(("wankel", "port", "steam", 10.0)))) == {("steam", 15.0, 2000.0),
+                                                                            ("nitrogen", 10.0, 1500.0)}
+    assert powers(plan.without(("wankel", "solenoid", "steam", 10.0))) == want
+    assert all(q["weight"] == 1.0 and q["scale"] == q["meas"] for q in joint.fit_points(plan)
+               if q["kind"] == "torque_table")
+
+
 def test_an_inlet_without_fit_points_carries_its_machines_fitted_parts(plan):
     # the uni-flow's injector (no 10 bar points) is the same cylinder and crank as its solenoid configuration
     for machine, names in plan.machine_parameters.items():

@@ -30,7 +30,7 @@ from ..errors import InputError
 from ..machine import load_machine
 from ..machine.locations import valves_dir
 from ..parameter import Parameter
-from . import data, sqa_line
+from . import data, sqa_line, summary
 from .calibrate import TARGETS, bound_warning, replace_block, report_points, residual_scale, solve, write_calibrated
 from .calibrate import fit_points as pair_fit_points
 
@@ -45,6 +45,9 @@ class Member:
     machine: str
     inlet: str
     series: tuple[tuple[str, float], ...]
+    # the series (fluid, supply bar) whose maximum power at a speed outside the torque tables is fitted too
+    # (validation/summary.py: the only torque measured there)
+    max_power: tuple[tuple[str, float], ...] = ()
 
     @property
     def label(self) -> str:
@@ -78,7 +81,8 @@ class JointPlan:
         for m in self.members:
             keep = tuple(s for s in m.series if (m.machine, m.inlet, *s) != tuple(excluded))
             if keep:
-                ms.append(Member(m.machine, m.inlet, keep))
+                ms.append(Member(m.machine, m.inlet, keep,
+                                 tuple(s for s in m.max_power if (m.machine, m.inlet, *s) != tuple(excluded))))
         return JointPlan(tuple(ms), self.valve_parameters, self.machine_parameters, self.targets,
                          self.mass_flow_weight, self.dryness_weight, self.path, self.fit_brake)
 
@@ -117,7 +121,8 @@ def _read_plan(path: Path) -> JointPlan:
         machine, _, inlet = str(m.get("pair", "")).partition("/")
         if not (machine and inlet):
             raise InputError(f"{label}: members[{i}].pair", m.get("pair", "missing"), '"<machine>/<inlet>"')
-        members.append(Member(machine, inlet, _series(f"{label}: members[{i}].fit", m.get("fit"))))
+        members.append(Member(machine, inlet, _series(f"{label}: members[{i}].fit", m.get("fit")),
+                              _series(f"{label}: members[{i}].max_power", m.get("max_power"))))
     targets = str(d.get("targets", "measured"))
     if targets not in TARGETS:
         raise InputError(f"{label}: targets", targets, " or ".join(TARGETS))
@@ -176,12 +181,17 @@ def parameters(plan: JointPlan, specs: Callable | None = None) -> dict[str, Para
 
 def fit_points(plan: JointPlan) -> list[dict]:
     """Every member's fit points (calibrate.fit_points at the plan's targets; the brake torques only with
-    ``fit_brake``) plus the SQA exhaust dryness of its steam series (relative error, weight
-    ``dryness_weight``)."""
+    ``fit_brake``), the table torques its ``max_power`` series' maximum powers imply at speeds outside their
+    torque tables (summary.outside_powers, the model's table torque against P / omega), plus the SQA exhaust
+    dryness of its steam series (relative error, weight ``dryness_weight``)."""
     pts = []
     for m in plan.members:
         pts += [p for p in pair_fit_points(m.machine, m.inlet, list(m.series), plan.mass_flow_weight,
                                            targets=plan.targets) if plan.fit_brake or p["kind"] != "torque_brake"]
+        for f in summary.outside_powers([m.machine]):
+            if f.inlet == m.inlet and (f.fluid, f.p_supply_bar) in m.max_power and f.conditions_bar == f.p_supply_bar:
+                pts.append({"kind": "torque_table", "row": f.row, "meas": f.torque_Nm,
+                            "scale": residual_scale("torque_table", f.torque_Nm), "weight": 1.0})
         if plan.dryness_weight > 0:
             for r in data.load_dryness(machine=m.machine, inlet=m.inlet):
                 if (r["fluid"], float(r["p_supply_bar"])) in m.series:

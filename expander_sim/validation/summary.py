@@ -47,7 +47,7 @@ class SummaryPower:
     def row(self) -> dict:
         """The point as a torque.csv-like row (the series whose conditions it runs with)."""
         return {"machine": self.machine, "inlet": self.inlet, "fluid": self.fluid,
-                "p_supply_bar": self.conditions_bar, "rpm": self.rpm}
+                "p_supply_bar": self.conditions_bar, "rpm": int(self.rpm) if self.rpm.is_integer() else self.rpm}
 
 
 def outside_powers(machines=None) -> list[SummaryPower]:
