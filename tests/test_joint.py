@@ -141,6 +141,10 @@ def test_plan_errors_name_the_key(tmp_path):
     p.write_text('targets = "guess"\n')
     with pytest.raises(InputError, match="targets"):
         joint.load_plan(p)
+    p.write_text('targets = "measured"\n[[members]]\npair = "wankel/port"\nfit = ["steam:10"]\n'
+                 'max_power = ["steam:12"]\n')
+    with pytest.raises(InputError, match="wankel/port max_power.*steam:12.*nitrogen:10, steam:10, steam:15"):
+        joint.fit_points(joint.load_plan(p))
 
 
 @pytest.mark.slow

@@ -188,8 +188,15 @@ def fit_points(plan: JointPlan) -> list[dict]:
     for m in plan.members:
         pts += [p for p in pair_fit_points(m.machine, m.inlet, list(m.series), plan.mass_flow_weight,
                                            targets=plan.targets) if plan.fit_brake or p["kind"] != "torque_brake"]
-        for f in summary.outside_powers([m.machine]):
-            if f.inlet == m.inlet and (f.fluid, f.p_supply_bar) in m.max_power and f.conditions_bar == f.p_supply_bar:
+        powers = [f for f in summary.outside_powers([m.machine]) if f.inlet == m.inlet and f.conditions_bar == f.p_supply_bar]
+        have = {(f.fluid, f.p_supply_bar) for f in powers}
+        for s in m.max_power:
+            if s not in have:
+                raise InputError(f"{plan.path.name}: {m.label} max_power", f"{s[0]}:{s[1]:g}",
+                                 "a series of that pair with a maximum power outside its torque table: "
+                                 + (", ".join(f"{f}:{p:g}" for f, p in sorted(have)) or "it has none"))
+        for f in powers:
+            if (f.fluid, f.p_supply_bar) in m.max_power:
                 pts.append({"kind": "torque_table", "row": f.row, "meas": f.torque_Nm,
                             "scale": residual_scale("torque_table", f.torque_Nm), "weight": 1.0})
         if plan.dryness_weight > 0:
