@@ -24,6 +24,7 @@ from .losses.wall_params import HEAT_PARAMS, WALL_PARAMS, check_model, default_m
 from .machine import FlowPathSample, MachineSpec, OperatingPoint, SampledMachine, load_machine
 from .machine.builders import BUILDERS
 from .machine.builders.counterflow import ExhaustTimedPoint
+from .machine.sampled import inlet_timing
 from .solver.kernel import MachineArrays
 
 LOSS_NAMES = ("heat", "condensation", "leakage", "friction")
@@ -167,6 +168,10 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
                           p_exhaust=float(p_exhaust), inlet=inlet, open_deg=open_deg, close_deg=close_deg,
                           fluid_name=fl.name, T_supply=float(sup.T), leakage="leakage" in enabled)
     sm = spec.sample(op)
+    if (open_deg is not None or close_deg is not None) and inlet_timing(sm.timing)[0] is None:
+        flag, v = ("open", open_deg) if open_deg is not None else ("close", close_deg)
+        raise InputError(flag, v, f"only on a commanded inlet valve (solenoid, injector); {spec.name}/{sm.inlet} "
+                         "admits through ports or area laws")
     values = {k: p.value for k, p in spec.calibration_parameters().items()}
     leak_names: list[str] = []
     if "leakage" in enabled:

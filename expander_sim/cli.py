@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Sequence
 
-from .errors import InputError, SolverError
+from .errors import InputError, SolverError, check_output_path
 from .executor import add_executor_args
 from .progress import add_quiet_arg
 from .units import parse_quantity, parse_range
@@ -196,6 +196,8 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     grid = [{**base, "fluid": f, "p_supply": p, "rpm": n} for f in fluids for p in pressures for n in speeds]
     columns = SWEEP_COLUMNS + ["error"]
     keys = [case_key(kw) for kw in grid]
+    if a.out:
+        check_output_path("out", a.out)
     store = SweepStore(a.out, columns) if a.out else None
     todo = [i for i, k in enumerate(keys) if store is None or k not in store]
     failures = 0
@@ -254,7 +256,7 @@ def cmd_optimise(a: argparse.Namespace) -> int:
                           parse_quantity(a.rpm, "speed", "rpm"), objective=a.objective,
                           max_evaluations=a.max_evaluations, flat_deg=a.flatness, start=start,
                           exhaust=not a.inlet_only, exhaust_start=None if a.inlet_only else exhaust_start,
-                          **(ex if a.inlet_only else {}), **kw)
+                          jobs=a.jobs, scheduler=a.scheduler, **(ex if a.inlet_only else {}), **kw)
     d = opt.to_dict()
     d.pop("result")
     if a.json:
@@ -288,11 +290,9 @@ def cmd_scale(a: argparse.Namespace) -> int:
     spec = load_machine(a.geometry)
     sizes = _parse_sizes(a.sizes)
     if a.out:
-        from pathlib import Path
-
-        parent = Path(a.out).resolve().parent
-        if not parent.is_dir():  # checked before the study runs, so no finished point is lost
-            raise InputError("out", a.out, f"a CSV file in an existing directory ({parent} does not exist)")
+        check_output_path("out", a.out)  # before the study runs, so no finished point is lost
+    if a.plots:
+        check_output_path("plots", a.plots, directory=True)
     if a.write_machine:
         from pathlib import Path
 
@@ -363,6 +363,7 @@ def _add_scaling_commands(sub) -> None:
     o.add_argument("--flatness", type=float, default=0.0, metavar="DEG",
                    help="also report the objective DEG crank deg either side of the optimum in each angle")
     o.add_argument("--json", action="store_true", help="print one JSON object")
+    add_executor_args(o)   # the search is sequential; the runs after it (optimum, --flatness) go here
     o.set_defaults(func=cmd_optimise)
     s = sub.add_parser("scale", help="scale a machine to other sizes by similarity rules and run each")
     _add_case_args(s, sweep=True)

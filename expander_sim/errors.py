@@ -19,3 +19,25 @@ class InputError(ValueError):
 
 class SolverError(RuntimeError):
     """The solver left its valid domain (a state outside the property table, a NaN)."""
+
+
+def check_output_path(flag: str, path: str, directory: bool = False) -> None:
+    """Before a long job: ``path`` (a file, or with ``directory`` a folder made if missing) can be written, or
+    an InputError naming ``flag``, so that no finished result is lost to a typo in an output path."""
+    import os
+    from pathlib import Path
+
+    p = Path(path)
+    if directory:
+        try:
+            p.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise InputError(flag, path, f"a directory that can be created ({e.strerror})") from None
+        if not os.access(p, os.W_OK):
+            raise InputError(flag, path, "a directory this user can write to")
+        return
+    parent = p.resolve().parent
+    if not parent.is_dir():
+        raise InputError(flag, path, f"a file in an existing directory ({parent} does not exist)")
+    if p.is_dir() or not os.access(p if p.exists() else parent, os.W_OK):
+        raise InputError(flag, path, "a file this user can write")

@@ -5,7 +5,7 @@ import argparse
 import json
 import sys
 
-from .errors import InputError
+from .errors import InputError, check_output_path
 from .executor import add_executor_args
 from .progress import add_quiet_arg
 
@@ -61,6 +61,16 @@ QUANTITY_JSON_KEYS = ["quantity", "machine", "inlet", "fluid", "p_supply_bar", "
                       "sim_hi", "sim_gauge", "source"]
 
 
+def check_machines(machines) -> None:
+    """``--machine``: each one a machine the thesis's tables hold."""
+    from .validation import data
+
+    known = sorted({r["machine"] for r in data.load_torque()})
+    for m in machines or ():
+        if m not in known:
+            raise InputError("machine", m, ", ".join(known))
+
+
 def bound_fraction() -> float:
     """How near a bound (share of the range) a calibrated value is a model-form warning (uncertainty.toml)."""
     from .validation import uncertainty
@@ -108,6 +118,9 @@ def cmd_validate(a: argparse.Namespace) -> int:
 
     if a.cross:
         return cmd_cross(a)
+    if a.plots:
+        check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
+    check_machines(a.machine)
     specs = compare.load_spec_cache()
     rows = compare.torque_rows(a.machine) + compare.mass_flow_rows(a.machine) + compare.dryness_rows(a.machine)
     rows = intervals.with_joint_rows(rows)  # a member's interval needs every joint fit point's sensitivities
@@ -148,6 +161,7 @@ def cmd_cross(a: argparse.Namespace) -> int:
 
     if a.max_evals < 1:
         raise InputError("max-evals", a.max_evals, "an integer >= 1")
+    check_machines(a.machine)
     with Progress(None, "validate --cross", quiet=a.quiet) as bar, Executor(jobs=a.jobs, scheduler=a.scheduler,
                                                                             fluids=compare.VALIDATED_FLUIDS) as ex:
         recs = cross_records(a.machine, max_evals=a.max_evals, jobs=a.jobs, scheduler=a.scheduler, executor=ex,

@@ -79,6 +79,14 @@ def test_sweep_writes_csv_rows(capsys, tmp_path):
     (["run", "--geometry", "uniflow", "--inlet", "solenoid", "--open", "400"], "open"),
     (["run", "--geometry", "uniflow", "--inlet", "warp"], "inlet"),
     (["run", "--losses", "magic"], "losses"),
+    # a timing override where the inlet is ports or area laws would be silently ignored
+    (["run", "--geometry", "wankel", "--inlet", "port", "--open", "30"], "open"),
+    (["run", "--geometry", "pdsim_piston", "--fluid", "nitrogen", "--p", "5bar", "--close", "30"], "close"),
+    # output paths and names checked before the runs, not after them
+    (["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--out", "/nonexistent/dir/t.csv"], "out"),
+    (["validate", "--machine", "nonesuch"], "machine"),
+    (["validate", "--plots", "/proc/no/such"], "plots"),
+    (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--jobs", "0"], "jobs"),
 ])
 def test_bad_input_one_line_error(args, field, capsys):
     rc, out, err = run_cli(args, capsys)

@@ -53,9 +53,11 @@ def test_energy_residual_relative_to_the_heat_when_the_drop_vanishes():
 def test_exhaust_at_the_supply_pressure_settles_balanced(geometry, p_exhaust, max_cycles):
     """``expsim run --geometry=wankel --fluid=steam --p=115.9psi --rpm=50 --p-exhaust=7.99bar --losses=all
     --close=0`` and its like on the piston machines: converged within a bounded number of cycles (not by
-    running out of them), with the mass and energy residuals and the wall's heat balance closed."""
+    running out of them), with the mass and energy residuals and the wall's heat balance closed. (The
+    Wankel's ports took no timing: its ``--close=0`` was ignored then and is an InputError now, so its case
+    runs without it, the same run.)"""
     r = run_case(geometry=geometry, fluid="steam", p_supply=115.9 * PSI, rpm=50.0, p_exhaust=p_exhaust,
-                 losses="all", close_deg=0.0)
+                 losses="all", close_deg=None if geometry == "wankel" else 0.0)
     s = SolverSettings()
     assert r.converged and r.convergence_reason is None, r.convergence_reason
     assert r.cycles <= max_cycles < s.max_cycles

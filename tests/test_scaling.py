@@ -192,6 +192,20 @@ def test_optimise_json_contract_and_not_worse_than_thesis(capsys):
     assert r.power_brake_W == pytest.approx(d["value"], rel=1e-9)
 
 
+def test_optimise_is_the_same_on_any_number_of_jobs(capsys):
+    # the search is sequential; the runs after it (the optimum's cold re-run, the flatness probes) go to the
+    # executor, and give the same answer bit for bit on one process or two
+    out = []
+    for jobs in ("1", "2"):
+        assert main(["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--p", "10bar", "--rpm", "400",
+                     "--json", "--max-evaluations", "12", "--flatness", "3", "--jobs", jobs]) == 0
+        out.append(capsys.readouterr().out)
+    assert out[0] == out[1]
+    d = json.loads(out[0])
+    assert len(d["flatness"]) == 4 and all(f["objective_value"] is not None for f in d["flatness"])
+    assert d["flatness"][0]["open_deg"] == pytest.approx(d["open_deg"] + 3.0)
+
+
 def test_optimise_refuses_a_machine_without_a_commanded_inlet():
     with pytest.raises(InputError):
         optimise_timing("pdsim_piston", "Nitrogen", 5e5, 3600.0)

@@ -56,3 +56,14 @@ class SampledMachine:
     info: MachineInfo | None = None
     timing: dict = field(default_factory=dict)
     chamber_names: list[str] = field(default_factory=list)
+
+
+def inlet_timing(timing: dict | None) -> tuple[float | None, float | None]:
+    """(open before TDC, close after TDC) [deg] of a sampled machine's commanded inlet (its ``timing``
+    record, or a Result's), or (None, None) when its inlet is not a commanded valve (ports, a user
+    machine's area laws)."""
+    for k, v in (timing or {}).items():
+        if isinstance(v, dict) and "open_before_tdc_deg" in v and not k.startswith("exhaust"):
+            return float(v["open_before_tdc_deg"]), float(v["close_after_tdc_deg"])
+    return None, None
+

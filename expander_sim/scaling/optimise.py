@@ -15,7 +15,10 @@ most half a cycle. Response delays are the valve model's own (valves/timed.py): 
 what is optimised, as the rig's operator set them (thesis 3.3.3, Table 3-2).
 
 The search runs at the wall temperature the baseline solved (imposed), the optimum is re-run with the
-machine's own wall model (see ``optimise_timing``).
+machine's own wall model (see ``optimise_timing``). The search is sequential (each simplex step needs the
+last one's values); the runs after it, the optimum's re-run and the ``flat_deg`` probes, are independent
+cold starts and run together on ``jobs`` worker processes or a dask ``scheduler`` (api.sweep), the same
+bit for bit whatever runs them.
 
 On the counter-flow the exhaust solenoid is commanded too (thesis App. Table 18): its opening and closing
 are optimised together with the inlet's (four variables, ``run_case``'s ``exhaust_open_deg`` /
@@ -33,6 +36,7 @@ from scipy.optimize import minimize
 
 from ..errors import InputError, SolverError
 from ..machine import MachineSpec, load_machine
+from ..machine.sampled import inlet_timing
 
 OBJECTIVES = ("power", "efficiency")
 OPTIMISER = "scipy.optimize.minimize(method='Nelder-Mead', bounds)"
@@ -59,20 +63,12 @@ def brake_efficiency(r) -> float | None:
 
 
 def objective_value(r, objective: str) -> float:
-    """The figure maximised: brake power [W] or brake isentropic efficiency [-]."""
+    """The figure maximised: brake power [W] or brake isentropic efficiency [-] of a Result (or its dict)."""
+    d = r if isinstance(r, dict) else r.to_dict()
     if objective == "power":
-        return float(r.power_brake_W)
-    eta = brake_efficiency(r)
+        return float(d["power_brake_W"])
+    eta = brake_efficiency(d)
     return -1.0 if eta is None else float(eta)
-
-
-def inlet_timing(timing: dict | None) -> tuple[float | None, float | None]:
-    """(open before TDC, close after TDC) [deg] of the machine's commanded inlet, or (None, None) when
-    its inlet is not a commanded valve (ports, a user machine's area laws)."""
-    for k, v in (timing or {}).items():
-        if isinstance(v, dict) and "open_before_tdc_deg" in v and not k.startswith("exhaust"):
-            return float(v["open_before_tdc_deg"]), float(v["close_after_tdc_deg"])
-    return None, None
 
 
 def exhaust_timing(timing: dict | None) -> tuple[float | None, float | None, str | None]:
@@ -186,7 +182,7 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
                     objective: str = "power", inlet: str | None = None, max_evaluations: int | None = None,
                     flat_deg: float = 0.0, start: tuple[float, float] | None = None,
                     exhaust: bool = True, exhaust_start: tuple[float | None, float | None] | None = None,
-                    **case) -> Optimum:
+                    jobs: int | None = 1, scheduler: str | None = None, **case) -> Optimum:
     """Command angles maximising ``objective`` (power or efficiency) at one point (module docstring).
 
     The inlet's two angles, and on a machine with a commanded exhaust valve (the counter-flow) the
@@ -196,12 +192,18 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     with the exhaust; Nelder-Mead's simplex needs ~45 per variable to meet ``xatol`` in four).
     ``flat_deg`` > 0 adds the objective at +-flat_deg around the optimum in each angle (how flat it is).
     ``start``/``exhaust_start``: the first guess (default: the thesis timing of the point; a None edge
-    of ``exhaust_start`` keeps the table's).
+    of ``exhaust_start`` keeps the table's). ``jobs``/``scheduler``: where the runs after the search go
+    (module docstring; default one process, here).
     """
-    from ..api import run_case_near, run_case_state
+    from ..api import run_case_near, run_case_state, sweep
+
+    from ..executor import check_jobs
 
     if objective not in OBJECTIVES:
         raise InputError("objective", objective, " or ".join(OBJECTIVES))
+    if scheduler is not None and jobs == 1:
+        jobs = None   # the default of one process says nothing on a cluster, whose workers are the jobs
+    check_jobs(jobs)  # before the search, not after it
     spec = geometry if isinstance(geometry, MachineSpec) else load_machine(geometry)
     base, base_state = run_case_state(geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=inlet, **case)
     o0, c0 = inlet_timing(base.timing)
@@ -288,39 +290,46 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
                             "maxfev": max(max_evaluations - 2, 1)})
     best_key = max(cache, key=lambda k: cache[k][0])
     evaluations = sum(1 for v in cache.values() if v[1] is not None) + 1
-    base_v = objective_value(base, objective)
-    best_r = base
+    base_r = base.to_dict()
+    base_v = objective_value(base_r, objective)
+    geom = geometry if isinstance(geometry, str) else spec
+
+    def cold_runs(xs: list) -> list[dict | None]:
+        """Each angle set run from the cold start with the machine's own wall model (None: it failed)."""
+        done = sweep([dict(zip(names, (float(v) for v in x))) for x in xs], jobs=jobs, scheduler=scheduler,
+                     errors="yield", geometry=geom, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=base.inlet,
+                     **case) if xs else []
+        return [None if isinstance(r, SolverError) else r for r in done]
+
+    best_r = base_r
     if best_key != k0:
         # the optimum run again from the cold start, with the machine's own wall model: the answer reported
         # is the one `expsim run` gives at these angles, bit for bit (the search's runs started nearby)
-        try:
-            best_r, _ = run_at(best_key, case)
+        r = cold_runs([best_key])[0]
+        if r is None:   # the optimum does not solve from the cold start: the thesis timing stands
+            best_key = k0
+        else:
+            best_r = r
             evaluations += 1
-        except SolverError:
-            best_r = base
     best_v = objective_value(best_r, objective)
     if best_v < base_v:   # never worse than the thesis timing
-        best_key, best_r, best_v = k0, base, base_v
-    flat = []
-    if flat_deg > 0:
-        for i in range(n_var):
-            for sgn in (1.0, -1.0):
-                x = list(best_key)
-                x[i] += sgn * flat_deg
-                try:
-                    v = objective_value(run_at(x, case)[0], objective) if feasible(x) else None
-                except SolverError:
-                    v = None
-                flat.append({**dict(zip(names, x)), "objective_value": v})
+        best_key, best_r, best_v = k0, base_r, base_v
+    probes = [list(best_key) for _ in range(2 * n_var)] if flat_deg > 0 else []
+    for j, x in enumerate(probes):
+        x[j // 2] += (1.0, -1.0)[j % 2] * flat_deg
+    ok = [x for x in probes if feasible(x)]
+    got = dict(zip(map(tuple, ok), cold_runs(ok)))
+    flat = [{**dict(zip(names, x)), "objective_value": None if got.get(tuple(x)) is None
+             else objective_value(got[tuple(x)], objective)} for x in probes]
     best = dict(zip(names, best_key))
     baseline = {**dict(zip(names, x_base)), "objective_value": base_v, "torque_brake_Nm": base.torque_brake_Nm,
                 "source": "thesis timing (valves/timings/)"}
     return Optimum(
         geometry=spec.name, fluid=base.fluid, inlet=base.inlet, p_supply_bar=p_supply / 1e5, rpm=rpm,
         objective=objective, objective_value=best_v, open_deg=best["open_deg"], close_deg=best["close_deg"],
-        evaluations=evaluations, converged=bool(res.success) and bool(best_r.converged), optimiser=OPTIMISER,
-        torque_indicated_Nm=best_r.torque_indicated_Nm, torque_brake_Nm=best_r.torque_brake_Nm,
-        power_brake_W=best_r.power_brake_W, isentropic_efficiency_brake=brake_efficiency(best_r),
-        baseline=baseline, flatness=flat, result=best_r.to_dict(),
+        evaluations=evaluations, converged=bool(res.success) and bool(best_r["converged"]), optimiser=OPTIMISER,
+        torque_indicated_Nm=best_r["torque_indicated_Nm"], torque_brake_Nm=best_r["torque_brake_Nm"],
+        power_brake_W=best_r["power_brake_W"], isentropic_efficiency_brake=brake_efficiency(best_r),
+        baseline=baseline, flatness=flat, result=best_r,
         exhaust_open_deg=best.get("exhaust_open_deg"), exhaust_close_deg=best.get("exhaust_close_deg"),
         exhaust_reading=reading if n_var > 2 else None, variables=list(names))
