@@ -68,6 +68,18 @@ def test_scaled_machine_geometry(name, tmp_path):
         assert wb["outer_diameter_m"]["value"] == pytest.approx(wb0["outer_diameter_m"]["value"] * lam)
 
 
+@pytest.mark.parametrize("name", MACHINES)
+@pytest.mark.parametrize("litres", [1.0, 3.0])
+def test_every_machine_scales_to_a_litre_and_beyond(name, litres, tmp_path):
+    # the scaling studies' range reaches 1 l per chamber: the scaled file, its calibration ranges scaled with
+    # it, is an ordinary machine file there (the Wankel's V_extra_cc range reached 120 cc at 1 l against a
+    # schema bound of 100 cc, and `expsim scale --geometry wankel --sizes 1l` stopped on it)
+    spec = load_machine(name)
+    lam = (litres * 1e-3 / displacement_of(spec)) ** (1.0 / 3.0)
+    s2 = load_machine(str(write_machine(scale_data(spec, lam).data, tmp_path / "m.toml")))
+    assert displacement_of(s2) == pytest.approx(litres * 1e-3, rel=1e-9)
+
+
 def test_toml_round_trip_of_every_machine():
     for name in MACHINES:
         d = load_machine(name).data

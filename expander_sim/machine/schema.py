@@ -95,7 +95,7 @@ SECTIONS: dict[str, dict[str, Key | tuple[Key, ...]]] = {
         # Wankel
         "eccentricity_mm": _num("mm", 0, 100, lo_open=True, machines=("wankel",)),
         "rotor_width_mm": _num("mm", 0, 500, lo_open=True, machines=("wankel",)),
-        "V_extra_cc": _num("cc", 0, 100, default=0.0, machines=("wankel",)),
+        "V_extra_cc": _num("cc", 0, 1e4, default=0.0, machines=("wankel",)),  # up to the largest displacement
         "inlet_port_angle_to_minor_axis_deg": _num("deg", -80, 80, machines=("wankel",)),
         "inlet_port_length_mm": _num("mm", 0, 100, lo_open=True, machines=("wankel",)),
         "inlet_port_width_mm": _num("mm", 0, 500, lo_open=True, machines=("wankel",)),
