@@ -1,6 +1,9 @@
 """The one error type users see: a bad input, named by field, value and allowed range."""
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 
 class InputError(ValueError):
     """Bad user input. Its message is one line: field, value, what is allowed."""
@@ -24,9 +27,6 @@ class SolverError(RuntimeError):
 def check_output_path(flag: str, path: str, directory: bool = False) -> None:
     """Before a long job: ``path`` (a file, or with ``directory`` a folder made if missing) can be written, or
     an InputError naming ``flag``, so that no finished result is lost to a typo in an output path."""
-    import os
-    from pathlib import Path
-
     p = Path(path)
     if directory:
         try:

@@ -268,12 +268,12 @@ def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, 
         es = "" if d["error_abs"] is None else f" ({d['error_abs']:+.4f})"
         print(f"  {d['machine']:<11} {d['inlet']:<8} {d['rpm']:5d} rpm: measured {d['x_measured']:.4f}, "
               f"expsim {xs}{ci}{es}")
-    for what, recs_q in (("steam mass flows", mass), ("exhaust dryness", dry)):
-        c = intervals.coverage(recs_q, recs_q[0]["quantity"]) if recs_q else {"n": 0}
+    for what, quantity, recs_q in (("steam mass flows", "mass_flow", mass), ("exhaust dryness", "exhaust_quality", dry)):
+        c = intervals.coverage(recs_q, quantity)
         if c["n"]:
             print(f"95 % intervals: {c['n_inside']}/{c['n']} measured {what} inside, median half-width "
-                  f"{100 * c['median_half_width']:.1f} % of the measured" + (" (log-normal)" if recs_q[0]["quantity"]
-                                                                              in intervals.LOG_QUANTITIES else ""))
+                  f"{100 * c['median_half_width']:.1f} % of the measured"
+                  + (" (log-normal)" if quantity in intervals.LOG_QUANTITIES else ""))
     if powers:
         print("\nmaximum powers at speeds the torque tables do not cover (Table 3-10, App. Table 16; torque = P/omega; "
               "not fitted, not gated; validation/summary.py):")

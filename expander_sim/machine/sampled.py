@@ -66,4 +66,3 @@ def inlet_timing(timing: dict | None) -> tuple[float | None, float | None]:
         if isinstance(v, dict) and "open_before_tdc_deg" in v and not k.startswith("exhaust"):
             return float(v["open_before_tdc_deg"]), float(v["close_after_tdc_deg"])
     return None, None
-

@@ -64,10 +64,9 @@ def brake_efficiency(r) -> float | None:
 
 def objective_value(r, objective: str) -> float:
     """The figure maximised: brake power [W] or brake isentropic efficiency [-] of a Result (or its dict)."""
-    d = r if isinstance(r, dict) else r.to_dict()
     if objective == "power":
-        return float(d["power_brake_W"])
-    eta = brake_efficiency(d)
+        return float(r["power_brake_W"] if isinstance(r, dict) else r.power_brake_W)
+    eta = brake_efficiency(r)
     return -1.0 if eta is None else float(eta)
 
 
@@ -196,7 +195,6 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     (module docstring; default one process, here).
     """
     from ..api import run_case_near, run_case_state, sweep
-
     from ..executor import check_jobs
 
     if objective not in OBJECTIVES:

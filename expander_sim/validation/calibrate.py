@@ -85,7 +85,8 @@ def residual_scale(kind: str, value: float) -> float:
     return max(abs(value), TORQUE_FLOOR_NM) if kind.startswith("torque") else abs(value)
 
 
-def _torque_point(kind: str, r: dict, meas: float) -> dict:
+def torque_point(kind: str, r: dict, meas: float) -> dict:
+    """A fit point of a torque ``kind`` of row ``r`` against ``meas`` [N m], at its residual scale, weight 1."""
     return {"kind": kind, "row": r, "meas": meas, "scale": residual_scale(kind, meas), "weight": 1.0}
 
 
@@ -100,7 +101,7 @@ def combined_torque_point(r: dict) -> dict:
     A point with one reading is that reading's relative error."""
     table, pv = r["torque_measured_Nm"], r.get("torque_pv_Nm")
     if pv is None:
-        return _torque_point("torque", r, table)
+        return torque_point("torque", r, table)
     mean = 0.5 * (table + pv)
     base = residual_scale("torque", mean)
     half = 0.5 * abs(pv - table)
@@ -128,15 +129,15 @@ def fit_points(machine: str, inlet: str, series: list[tuple[str, float]], mass_f
             rows = data.load_torque(machine=machine, inlet=inlet, fluid=fluid, p_supply_bar=p, status="measured")
         for r in rows:
             if targets == "table":
-                pts.append(_torque_point("torque", r, r["torque_measured_Nm"]))
+                pts.append(torque_point("torque", r, r["torque_measured_Nm"]))
                 continue
             if targets == "combined":
                 pts.append(combined_torque_point(r))
                 continue
             if r.get("torque_pv_Nm") is not None:
-                pts.append(_torque_point("torque", r, r["torque_pv_Nm"]))
+                pts.append(torque_point("torque", r, r["torque_pv_Nm"]))
             if friction is not None:
-                pts.append(_torque_point("torque_brake", r, r["torque_measured_Nm"] - friction))
+                pts.append(torque_point("torque_brake", r, r["torque_measured_Nm"] - friction))
         if mass_flow_weight > 0:
             for r in data.load_mass_flow(machine=machine, inlet=inlet, fluid=fluid, p_supply_bar=p, flag="m"):
                 pts.append({"kind": "mass_flow", "row": r, "meas": r["mass_flow_kg_s"],

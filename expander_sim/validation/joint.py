@@ -31,7 +31,8 @@ from ..machine import load_machine
 from ..machine.locations import valves_dir
 from ..parameter import Parameter
 from . import data, sqa_line, summary
-from .calibrate import TARGETS, bound_warning, replace_block, report_points, residual_scale, solve, write_calibrated
+from .calibrate import (TARGETS, bound_warning, replace_block, report_points, residual_scale, solve, torque_point,
+                        write_calibrated)
 from .calibrate import fit_points as pair_fit_points
 
 PLAN_FILE = "joint_fit.toml"
@@ -197,8 +198,7 @@ def fit_points(plan: JointPlan) -> list[dict]:
                                  + (", ".join(f"{f}:{p:g}" for f, p in sorted(have)) or "it has none"))
         for f in powers:
             if (f.fluid, f.p_supply_bar) in m.max_power:
-                pts.append({"kind": "torque_table", "row": f.row, "meas": f.torque_Nm,
-                            "scale": residual_scale("torque_table", f.torque_Nm), "weight": 1.0})
+                pts.append(torque_point("torque_table", f.row, f.torque_Nm))
         if plan.dryness_weight > 0:
             for r in data.load_dryness(machine=m.machine, inlet=m.inlet):
                 if (r["fluid"], float(r["p_supply_bar"])) in m.series:
