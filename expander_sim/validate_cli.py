@@ -59,6 +59,9 @@ TORQUE_JSON_KEYS = ["quantity", "machine", "inlet", "fluid", "p_supply_bar", "rp
                     "error_sim_vs_pv", "torque_indicated_sim_Nm"]
 QUANTITY_JSON_KEYS = ["quantity", "machine", "inlet", "fluid", "p_supply_bar", "rpm", "measured", "sim", "sim_lo",
                       "sim_hi", "sim_gauge", "source"]
+# an exhaust-quality record adds the SQA reading with the model's own flow through the exhaust line (a sensitivity;
+# ``sim`` has the rig's weighed flow there, validation/sqa_line.py)
+DRYNESS_JSON_KEYS = QUANTITY_JSON_KEYS + ["sim_model_flow"]
 
 
 def check_machines(machines) -> None:
@@ -146,7 +149,8 @@ def cmd_validate(a: argparse.Namespace) -> int:
         sys.stderr.write(w + "\n")
     if a.json:
         print(json.dumps([{k: r[k] for k in TORQUE_JSON_KEYS} for r in recs]
-                         + [{k: r[k] for k in QUANTITY_JSON_KEYS} for r in mass + dry]))
+                         + [{k: r[k] for k in QUANTITY_JSON_KEYS} for r in mass]
+                         + [{k: r[k] for k in DRYNESS_JSON_KEYS} for r in dry]))
         return 0
     print_validation(recs, mass, dry, pred, warnings, powers)
     return 0
@@ -167,7 +171,7 @@ def cmd_cross(a: argparse.Namespace) -> int:
         recs = cross_records(a.machine, max_evals=a.max_evals, jobs=a.jobs, scheduler=a.scheduler, executor=ex,
                              targets=a.targets, in_sample=a.in_sample, progress=lambda n, cost, params: bar.update(f"refit evaluation {n}: cost {cost:.4f}"))
     if a.json:
-        keys = {"torque": TORQUE_JSON_KEYS, "mass_flow": QUANTITY_JSON_KEYS, "exhaust_quality": QUANTITY_JSON_KEYS}
+        keys = {"torque": TORQUE_JSON_KEYS, "mass_flow": QUANTITY_JSON_KEYS, "exhaust_quality": DRYNESS_JSON_KEYS}
         print(json.dumps([{**{k: r[k] for k in keys[r["quantity"]]}, "excluded_series": r["excluded_series"],
                            "series": r["series"], "cross_fit": r["cross_fit"]} for r in recs]))
         return 0
@@ -261,13 +265,15 @@ def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, 
         ci = "" if m["sim_lo"] is None else f" [{1e3 * m['sim_lo']:.3f}-{1e3 * m['sim_hi']:.3f}]"
         print(f"  {m['machine']:<11} {m['inlet']:<8} {m['rpm']:5d} rpm: measured {1e3 * m['measured']:.3f}"
               f" g/s, expsim {sim}{ci} ({f(m['error_sim'])})")
-    print("\nexhaust dryness fraction (SQA):")
+    print("\nexhaust dryness fraction (SQA; the exhaust line carrying the rig's weighed flow; in brackets after "
+          "'model flow': with the model's own):")
     for d in dry:
         xs = "n/a" if d["x_sim"] is None else f"{d['x_sim']:.4f}"
         ci = "" if d["sim_lo"] is None else f" [{d['sim_lo']:.4f}-{d['sim_hi']:.4f}]"
         es = "" if d["error_abs"] is None else f" ({d['error_abs']:+.4f})"
+        mf = "" if d["sim_model_flow"] is None else f"; model flow {d['sim_model_flow']:.4f}"
         print(f"  {d['machine']:<11} {d['inlet']:<8} {d['rpm']:5d} rpm: measured {d['x_measured']:.4f}, "
-              f"expsim {xs}{ci}{es}")
+              f"expsim {xs}{ci}{es}{mf}")
     for what, quantity, recs_q in (("steam mass flows", "mass_flow", mass), ("exhaust dryness", "exhaust_quality", dry)):
         c = intervals.coverage(recs_q, quantity)
         if c["n"]:

@@ -133,3 +133,9 @@ def test_validate_json_contract(capsys):
         rs = [r for r in recs if r["quantity"] == q]
         assert len(rs) == 4 and all(qkeys <= set(r) for r in rs)  # uni-flow steam 300-600 rpm
         assert all(r["sim_lo"] <= r["sim"] <= r["sim_hi"] for r in rs)
+    # the dryness with the model's own flow through the exhaust line: wetter where the model's flow is below the
+    # rig's weighed one (the line's loss per kilogram grows), drier where above
+    flow = {r["rpm"]: r for r in recs if r["quantity"] == "mass_flow"}
+    for r in (r for r in recs if r["quantity"] == "exhaust_quality"):
+        m = flow[r["rpm"]]
+        assert (r["sim_model_flow"] - r["sim"]) * (m["sim"] - m["measured"]) > 0

@@ -347,12 +347,11 @@ def test_a_chamber_emptied_fast_by_condensation_names_the_low_pressure():
 
 
 def test_a_chamber_filled_with_liquid_says_so():
-    """1.5 bar steam on a 280 K wall at 50 rpm, condensing at 2 kW/m2/K, condenses until the Wankel chamber
+    """1.5 bar steam on a 280 K wall at 30 rpm, condensing at 3 kW/m2/K, condenses until the Wankel chamber
     holds liquid (quality ~1e-7), which the table does not hold: the message says so instead of 'check the
-    limits'. (With the calibrated h_cond, 12.6 kW/m2/K, the same chamber empties below the table's lowest
-    pressure first, and says that.)"""
+    limits'. (At 50 rpm and 2 kW/m2/K it runs to its cyclic state, with the fifteenth session's seals.)"""
     with pytest.raises(SolverError) as e:
-        run_case("wankel", "steam", 1.5e5, 50.0, T_wall=280.0, params={"h_cond": 2000.0})
+        run_case("wankel", "steam", 1.5e5, 30.0, T_wall=280.0, params={"h_cond": 3000.0})
     assert "the chamber fills with liquid (quality " in str(e.value), str(e.value)
 
 

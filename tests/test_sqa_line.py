@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import CoolProp.CoolProp as CP
 import pytest
 
-from expander_sim.validation import sqa_line
+from expander_sim.validation import data, sqa_line
 from expander_sim.validation.compare import exhaust_dryness, sqa_quality
 
 P = 1.14e5     # the Wankel solenoid series' exhaust pressure [Pa]
@@ -54,3 +54,23 @@ def test_profiled_ua_is_the_least_squares_one_and_stays_in_its_range():
 def test_calibrated_ua_is_inside_its_range():
     lo, hi = sqa_line.bounds()
     assert lo < sqa_line.calibrated_ua() < hi
+
+
+def test_the_line_carries_the_flow_it_is_given():
+    # the same energy balance with the rig's weighed flow through the line in place of the run's own
+    h_f, h_g = (CP.PropsSI("H", "P", P, "Q", q, "Water") for q in (0.0, 1.0))
+    T_sat = CP.PropsSI("T", "P", P, "Q", 1.0, "Water")
+    h, ua, rig = h_f + 1.01 * (h_g - h_f), 1.2, 0.9e-3
+    h1 = h - ua * (T_sat - T_AMB) / rig
+    assert sqa_quality(_res(h, mdot=0.45e-3), ua, line_flow=rig) == pytest.approx((h1 - h_f) / (h_g - h_f), abs=2e-5)
+
+
+def test_rig_flow_is_the_sqa_runs_weighed_flow():
+    rows = data.load_dryness()
+    assert rows and all(r["mass_flow_g_s"] > 0 for r in rows)
+    for r in rows:
+        assert sqa_line.rig_flow({**r, "fluid": "steam", "p_supply_bar": 10}) == pytest.approx(1e-3 * r["mass_flow_g_s"])
+    # the condenser-weighed flows of mass_flow.csv are the same runs' (App. Tables 2 and 4)
+    for m in data.load_mass_flow(flag="m"):
+        assert sqa_line.rig_flow(m) == pytest.approx(m["mass_flow_kg_s"], rel=1e-9)
+    assert sqa_line.rig_flow({"machine": "wankel", "inlet": "port", "fluid": "steam", "p_supply_bar": 10, "rpm": 200}) is None

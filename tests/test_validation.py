@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import pytest
 
-from expander_sim.validation import data
+from expander_sim.validation import data, sqa_line
 from expander_sim.validation.compare import load_spec_cache, simulate, sqa_quality, table_torque
 from expander_sim.validation.known_misses import ABSOLUTE, GATE, key, load_known_misses
 
@@ -75,10 +75,11 @@ def test_steam_mass_flow(row):
 
 @pytest.mark.parametrize("row", _params("exhaust_quality", DRY))
 def test_exhaust_dryness(row):
-    # the SQA's dryness, (h - h_f)/(h_g - h_f) at the exhaust pressure, against the model's (compare.sqa_quality)
+    # the SQA's dryness, (h - h_f)/(h_g - h_f) at the exhaust pressure, against the model's (compare.sqa_quality),
+    # the exhaust line carrying the flow the rig weighed during that SQA run
     res = simulate(row, spec=SPECS(row["machine"]))
     assert res.converged
-    x = sqa_quality(res)
+    x = sqa_quality(res, line_flow=sqa_line.rig_flow(row))
     assert x is not None
     _gate("exhaust_quality", x, row["x_exhaust"])
 

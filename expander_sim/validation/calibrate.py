@@ -157,7 +157,7 @@ def _evaluate(args) -> dict | None:
                                     start=start[0] if start else None, retry_cold=True)
     except Exception:  # noqa: BLE001 - a failed point costs the fit, it must not stop it
         return None
-    fig = run_figures(res)  # the SQA's reading, the machine's own dryness and the line's k, as validate has them
+    fig = run_figures(res, row)  # the SQA's reading, the machine's own dryness and the line's k, as validate has them
     return {"torque": res.torque_indicated_Nm, "torque_brake": res.torque_brake_Nm, "mass_flow": res.mass_flow_kg_s,
             "torque_table": fig["torque_table_Nm"],
             **{q: fig[q] for q in ("exhaust_quality", "exhaust_quality_machine", "sqa_dx_per_ua")}, "state": state}

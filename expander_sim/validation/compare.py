@@ -90,22 +90,25 @@ def _saturation(res: Result) -> tuple[float, float, float] | None:
     return float(liq["h"]), float(vap["h"]), float(vap["T"])
 
 
-def sqa_line_figures(res: Result) -> tuple[float | None, float | None]:
+def sqa_line_figures(res: Result, line_flow: float | None = None) -> tuple[float | None, float | None]:
     """The machine's exhaust dryness (:func:`exhaust_dryness`) and k, the fall of the SQA's reading per W/K
-    of the exhaust line's UA (:mod:`.sqa_line`); either None where it has no value."""
+    of the exhaust line's UA (:mod:`.sqa_line`) with ``line_flow`` [kg/s] through the line (the rig's
+    weighed flow, :func:`.sqa_line.rig_flow`; None: the run's own mass flow); either None where it has no
+    value."""
     x = exhaust_dryness(res)
     sat = _saturation(res)
     if x is None or sat is None:
         return x, None
     h_f, h_g, T_sat = sat
     T_amb = res.T_ambient_K if getattr(res, "T_ambient_K", None) is not None else T_AMBIENT_DEFAULT_K
-    return x, sqa_line.dx_per_ua(res.mass_flow_kg_s, T_sat, h_g - h_f, T_amb)
+    return x, sqa_line.dx_per_ua(res.mass_flow_kg_s if line_flow is None else line_flow, T_sat, h_g - h_f, T_amb)
 
 
-def sqa_quality(res: Result, ua: float | None = None) -> float | None:
+def sqa_quality(res: Result, ua: float | None = None, line_flow: float | None = None) -> float | None:
     """The dryness the SQA reads for this run: the exhaust's (:func:`exhaust_dryness`) after the exhaust
-    line to the SQA has lost its heat to the room (:mod:`.sqa_line`; ``ua`` [W/K], default the calibrated)."""
-    x, k = sqa_line_figures(res)
+    line to the SQA has lost its heat to the room (:mod:`.sqa_line`; ``ua`` [W/K], default the calibrated;
+    ``line_flow`` [kg/s] through the line, default the run's own mass flow)."""
+    x, k = sqa_line_figures(res, line_flow)
     return with_line(x, k, sqa_line.calibrated_ua() if ua is None else ua)
 
 
@@ -122,11 +125,12 @@ def table_torque(res: Result) -> float:
     return res.torque_brake_Nm + res.torque_motored_Nm
 
 
-def run_figures(res: Result) -> dict:
+def run_figures(res: Result, row: dict | None = None) -> dict:
     """The figures of :data:`FIGURES`, the table torque's (:func:`table_torque`) and the SQA exhaust quality of
     one run (``exhaust_quality``: as the SQA reads it, after the calibrated exhaust line; the machine's own and
-    the line's k beside it)."""
-    x, k = sqa_line_figures(res)
+    the line's k beside it), ``row`` its table row: at an SQA point the line carries the rig's weighed flow
+    (:func:`.sqa_line.rig_flow`), elsewhere the run's own."""
+    x, k = sqa_line_figures(res, None if row is None else sqa_line.rig_flow(row))
     return {**{f: getattr(res, f) for f in FIGURES}, "torque_table_Nm": table_torque(res),
             "exhaust_quality": with_line(x, k, sqa_line.calibrated_ua()),
             "exhaust_quality_machine": x, "sqa_dx_per_ua": k}
@@ -143,7 +147,7 @@ def _figures(row: dict, spec, catch: bool, params: dict | None = None, p_supply_
         if not catch:
             raise
         return {"error_message": str(e)}
-    figs = {**run_figures(res), "error_message": None}
+    figs = {**run_figures(res, row), "error_message": None}
     if keep_state:
         figs.update(state=state, wall_time_s=res.wall_time_s)
     return figs
@@ -301,8 +305,18 @@ def dryness_records(spec_for: Callable | None = None, executor=None, pred=None,
         x = res.get("exhaust_quality")
         rec = _quantity_record("exhaust_quality", r, r["x_exhaust"], x, pred)
         out.append({**rec, "x_measured": r["x_exhaust"], "x_sim": x,
-                    "error_abs": None if x is None else x - r["x_exhaust"]})
+                    "error_abs": None if x is None else x - r["x_exhaust"],
+                    "sim_model_flow": _with_model_flow(res, r)})
     return out
+
+
+def _with_model_flow(fig: dict, row: dict) -> float | None:
+    """The SQA reading with the model's own mass flow through the exhaust line instead of the rig's weighed one
+    (a stated sensitivity: the line's loss per kilogram then carries the model's mass-flow error too)."""
+    rig, mdot, k = sqa_line.rig_flow(row), fig.get("mass_flow_kg_s"), fig.get("sqa_dx_per_ua")
+    if rig is None or k is None or not mdot or mdot <= 0.0:
+        return None
+    return with_line(fig.get("exhaust_quality_machine"), k * rig / mdot, sqa_line.calibrated_ua())
 
 
 def _mae(errs: list[float]) -> float | None:

@@ -9,7 +9,11 @@ pressure (the wet steam it carries), steady:
     h1     = h_exhaust - Q_line / mdot            [J/kg]
     x_SQA  = (h1 - h_f) / (h_g - h_f) = x_exhaust - UA * k,   k = (T_sat - T_ambient) / (mdot (h_g - h_f))
 
-with h_exhaust and mdot the model's mass-averaged exhaust enthalpy and mass flow. The line's UA is the
+with h_exhaust the model's mass-averaged exhaust enthalpy and mdot the flow through the line: at an SQA point the
+rig's own, weighed in the condenser during that run (dryness.csv ``mass_flow_g_s``, :func:`rig_flow`), so that the
+dryness compares the machine's exhaust state and the line's loss per kilogram is the rig's (the model's own flow,
+scored on its own as the mass flow, would otherwise enter the dryness twice: a flow 52 % low doubles the line's
+loss per kilogram); elsewhere the model's mass flow. The line's UA is the
 rig's, one value for every SQA point (validation_data/sqa_line.toml); since x_SQA is linear in UA, the
 joint calibration profiles it out in closed form (:func:`profile_ua`; variable projection, Golub &
 Pereyra 1973, SIAM J. Numer. Anal. 10, 413-432, doi:10.1137/0710036) instead of iterating on it.
@@ -20,7 +24,7 @@ import tomllib
 from functools import lru_cache
 from pathlib import Path
 
-from .data import data_dir
+from .data import data_dir, load_dryness
 
 FILE = "sqa_line.toml"
 
@@ -54,6 +58,19 @@ def dx_per_ua(mdot: float, T_sat: float, h_fg: float, T_ambient: float) -> float
     return (T_sat - T_ambient) / (mdot * h_fg)
 
 
+@lru_cache(maxsize=None)
+def _rig_flows() -> dict:
+    return {(r["machine"], r["inlet"], r.get("fluid") or "steam", float(r.get("p_supply_bar") or 10), int(r["rpm"])):
+            1e-3 * float(r["mass_flow_g_s"]) for r in load_dryness() if r.get("mass_flow_g_s") is not None}
+
+
+def rig_flow(row: dict) -> float | None:
+    """The steam mass flow [kg/s] the rig weighed through the exhaust line during the SQA run at ``row``'s
+    operating point (machine, inlet, fluid, supply pressure, speed); None where no SQA point was taken."""
+    return _rig_flows().get((row["machine"], row["inlet"], row.get("fluid") or "steam",
+                             float(row.get("p_supply_bar") or 10), int(row["rpm"])))
+
+
 def profile_ua(x_machine: list[float], k: list[float], measured: list[float], weight: list[float],
                lo: float, hi: float) -> float:
     """The UA minimising sum (w (x - UA k - meas))^2 over the SQA points, clipped to [lo, hi] (the sum is
@@ -68,3 +85,4 @@ def profile_ua(x_machine: list[float], k: list[float], measured: list[float], we
 def reset_cache() -> None:
     """Read the file again (after the joint calibration wrote it)."""
     _file.cache_clear()
+    _rig_flows.cache_clear()
