@@ -265,8 +265,8 @@ def print_validation(recs: list[dict], mass: list[dict], dry: list[dict], pred, 
         ci = "" if m["sim_lo"] is None else f" [{1e3 * m['sim_lo']:.3f}-{1e3 * m['sim_hi']:.3f}]"
         print(f"  {m['machine']:<11} {m['inlet']:<8} {m['rpm']:5d} rpm: measured {1e3 * m['measured']:.3f}"
               f" g/s, expsim {sim}{ci} ({f(m['error_sim'])})")
-    print("\nexhaust dryness fraction (SQA; the exhaust line carrying the rig's weighed flow; in brackets after "
-          "'model flow': with the model's own):")
+    print("\nexhaust dryness fraction (SQA; the exhaust line carrying the rig's weighed flow; 'model flow': the "
+          "reading with the model's own flow through it):")
     for d in dry:
         xs = "n/a" if d["x_sim"] is None else f"{d['x_sim']:.4f}"
         ci = "" if d["sim_lo"] is None else f" [{d['sim_lo']:.4f}-{d['sim_hi']:.4f}]"
