@@ -314,7 +314,7 @@ def _with_model_flow(fig: dict, row: dict) -> float | None:
     """The SQA reading with the model's own mass flow through the exhaust line instead of the rig's weighed one
     (a stated sensitivity: the line's loss per kilogram then carries the model's mass-flow error too)."""
     rig, mdot, k = sqa_line.rig_flow(row), fig.get("mass_flow_kg_s"), fig.get("sqa_dx_per_ua")
-    if rig is None or k is None or not mdot or mdot <= 0.0:
+    if rig is None or k is None or not (mdot and mdot > 0.0):
         return None
     return with_line(fig.get("exhaust_quality_machine"), k * rig / mdot, sqa_line.calibrated_ua())
 

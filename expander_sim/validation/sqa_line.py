@@ -58,17 +58,20 @@ def dx_per_ua(mdot: float, T_sat: float, h_fg: float, T_ambient: float) -> float
     return (T_sat - T_ambient) / (mdot * h_fg)
 
 
+def _point(r: dict) -> tuple:
+    """The operating point of a row (the SQA points are steam at 10 bar where dryness.csv leaves them blank)."""
+    return r["machine"], r["inlet"], r.get("fluid") or "steam", float(r.get("p_supply_bar") or 10), int(r["rpm"])
+
+
 @lru_cache(maxsize=None)
 def _rig_flows() -> dict:
-    return {(r["machine"], r["inlet"], r.get("fluid") or "steam", float(r.get("p_supply_bar") or 10), int(r["rpm"])):
-            1e-3 * float(r["mass_flow_g_s"]) for r in load_dryness() if r.get("mass_flow_g_s") is not None}
+    return {_point(r): 1e-3 * float(r["mass_flow_g_s"]) for r in load_dryness() if r.get("mass_flow_g_s") is not None}
 
 
 def rig_flow(row: dict) -> float | None:
     """The steam mass flow [kg/s] the rig weighed through the exhaust line during the SQA run at ``row``'s
     operating point (machine, inlet, fluid, supply pressure, speed); None where no SQA point was taken."""
-    return _rig_flows().get((row["machine"], row["inlet"], row.get("fluid") or "steam",
-                             float(row.get("p_supply_bar") or 10), int(row["rpm"])))
+    return _rig_flows().get(_point(row))
 
 
 def profile_ua(x_machine: list[float], k: list[float], measured: list[float], weight: list[float],
