@@ -39,23 +39,32 @@ def bench_cases(repeats: int) -> list[dict]:
             continue
         times, cpu, res = [], [], None
         cycles = [0]
+        turned = [0.0, 0.0, 0]  # shaft revolutions integrated: all solves, the last solve; its last cycle number
 
-        def count(_cycle: int, _figs: dict) -> None:
+        def count(cycle: int, figs: dict) -> None:
+            # a symmetric machine's windows are 1/n of a cycle each (solver/symmetry.py)
             cycles[0] += 1
+            rev = figs["span_rad"] / (2.0 * math.pi)
+            if cycle < turned[2]:  # the numbering starts again: a new solve (wall balance fallback)
+                turned[1] = 0.0
+            turned[0] += rev
+            turned[1] += rev
+            turned[2] = cycle
 
         for _ in range(repeats):
             cycles[0] = 0
+            turned[:] = [0.0, 0.0, 0]
             t0, c0 = time.perf_counter(), time.process_time()
             res = run_case(**case, progress=count)
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
         t = statistics.median(times)
         c = statistics.median(cpu)
-        # every cycle integrated (the wall heat balance is closed between the cycles of one solve, or, as a
-        # fallback, over several solves, of which res.cycles counts the last only; the solver calls
-        # ``progress`` once per cycle of every solve)
-        revs = cycles[0] * res.cycle_deg / 360.0
-        revs_last = res.cycles * res.cycle_deg / 360.0
+        # every revolution integrated (the wall heat balance is closed between the cycles of one solve, or, as
+        # a fallback, over several solves, of which res.n_rhs counts the last only; the solver calls
+        # ``progress`` once per integrated cycle or window of every solve, with the angle it covered)
+        revs = turned[0]
+        revs_last = turned[1]
         # CPU time is the figure to compare on a shared machine (wall time counts the other processes)
         rows.append({**case, "case_s": t, "case_cpu_s": c, "cycles": cycles[0], "wall_solves": res.wall_balance_solves,
                      "ms_per_chamber_rev": 1e3 * t / (revs * res.n_chambers),

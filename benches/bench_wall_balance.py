@@ -48,10 +48,11 @@ def one(task: tuple[str, dict]) -> dict:
     from expander_sim.api import run_case
 
     label, kw = task
-    count = [0]
+    count = [0.0]
 
-    def progress(_cycle: int, _figs: dict) -> None:
-        count[0] += 1
+    def progress(_cycle: int, figs: dict) -> None:
+        # cycles integrated: a symmetric machine's window is 1/n of one (solver/symmetry.py)
+        count[0] += figs["span_rad"] / figs["cycle_rad"]
 
     c0 = time.process_time()
     res = run_case(progress=progress, **kw)

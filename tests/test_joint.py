@@ -192,7 +192,9 @@ def test_warm_started_evaluation_settles_sooner_at_the_same_state():
     assert moved["torque"] != base["torque"]
     assert moved["torque"] == pytest.approx(cold["torque"], rel=2e-3)
     assert moved["mass_flow"] == pytest.approx(cold["mass_flow"], rel=2e-3)
-    assert moved["state"].result.cycles < cold["state"].result.cycles
+    # fewer right-hand sides: the Wankel settles on 120-rotor-degree windows (solver/symmetry.py), so whole
+    # cycles are too coarse a count (2.33 against 2.67 here)
+    assert moved["state"].result.n_rhs < cold["state"].result.n_rhs
 
 
 def test_warm_started_fit_is_the_same_whatever_runs_it(tmp_path):

@@ -97,7 +97,10 @@ def test_film_storage_prices_a_real_step():
     args = (case.supply_paths, case.exhaust_paths, case.dh_s)
     tab = case.fluid.table
     y425 = solve_cycles(tab, with_wall(case, 425.0), case.y0, *args, **kw).y_end[:3 * case.sm.n_ch]
-    one = solve_cycles(tab, with_wall(case, 432.0), y425, *args, settings=SolverSettings(max_cycles=1), **kw)
+    # one whole cycle (not three windows of one, solver/symmetry.py: each window's figures are its own rates,
+    # and the film is gone within the first)
+    one = solve_cycles(tab, with_wall(case, 432.0), y425, *args,
+                       settings=SolverSettings(max_cycles=1, symmetric=False), **kw)
     settled = solve_cycles(tab, with_wall(case, 432.0), one.y_end[:3 * case.sm.n_ch], *args, **kw)
     t_cycle = one.cycle_rad / case.mach.omega
 

@@ -13,6 +13,7 @@ from .first_run import compile_notice
 from .kernel import MachineArrays
 from .stiff import integrate_cycle_stiff
 from .state import COL_P, COL_T, COL_X, N_COL, Layout
+from .symmetry import rotational_symmetry
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,9 @@ class SolverSettings:
     # volume makes plain repetition converge only geometrically, ~0.4 per cycle)
     accelerate: bool = True
     stall_cycles: int = 25      # cycles without convergence after which the tolerances are cut by 3
+    # settle a machine whose n chambers repeat every cycle / n (the Wankel) on windows of cycle / n with the
+    # chambers relabelled between them (solver/symmetry.py): the same steady state for 1/n of the cycles
+    symmetric: bool = True
     recorded_tries: int = 5     # recorded (traces) cycles tried for one balanced within tol_mass/tol_energy
 
 
@@ -50,7 +54,7 @@ class CycleResult:
     ``convergence_reason`` says which test failed, with the figure and the tolerance."""
 
     converged: bool
-    cycles: int
+    cycles: int                 # cycles integrated, rounded up (a window of a symmetric machine is 1/n of one)
     cycle_rad: float
     omega: float
     work_J: float               # sum over chambers of the cycle integral of p dV
@@ -135,6 +139,10 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     cycle. Either way the result carries that cycle's figures, its largest film (``film_max_kg``) and its
     peak chamber pressure (``p_peak_Pa``).
 
+    ``progress(cycles, figs)``, if given, is called after every integration with the cycles integrated so
+    far (rounded up) and its figures, with ``span_rad`` the angle it covered (``cycle_rad``, or a window of it:
+    solver/symmetry.py).
+
     ``on_cycle(cycle)``, if given, is called after every cycle with its figures (the keys of
     :func:`_cycle_figures`, ``cycle_rad``, ``p_peak_Pa`` and ``change``, the larger relative change of
     work and mass flow from the cycle before, inf for the first) and returns ``(new_mach, ok)``: machine
@@ -169,6 +177,9 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     budget = 10**12 if settings.method == "explicit" else int(settings.auto_rhs_per_deg * np.degrees(mach.cycle))
     anderson = _Anderson(reference_scales(mach, rho_ref, e_ref), lay)
     tighten = 1.0
+    sym = rotational_symmetry(mach, supply, exhaust) if settings.symmetric else None
+    turns = 0.0  # cycles integrated (a window is 1/n of one)
+    windows = 0  # integrations (the stall test counts them)
     while True:
         y[lay.accumulators] = 0.0
         film_max[:] = y[lay.film]
@@ -177,30 +188,41 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         integrate = integrate_cycle_stiff if stiff else integrate_cycle
         rtol = (settings.rtol_stiff if stiff else settings.rtol) * tighten
         h_cycle = h
+        # the recorded cycle is integrated whole: its traces are every chamber's own
+        windowed = sym is not None and not final
+        m_run = sym.window(mach) if windowed else mach
+        share = 1.0 / sym.n if windowed else 1.0
         with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"):
             y_end, h_new, n_steps, n_rej, n_rhs, status = integrate(
-                tab, mach, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
-                out_st, out_flow, film_max, p_max, 10**12 if stiff else budget)
+                tab, m_run, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
+                out_st, out_flow, film_max, p_max, 10**12 if stiff else int(budget * share))
         total_rhs += n_rhs
         if status == 3:  # too stiff for explicit steps: redo this cycle linearly implicit
             stiff = True
             anderson.reset()
             continue
         h = h_new
-        cycles += 1
+        turns += share
+        windows += 1
+        cycles = int(np.ceil(turns - 1e-9))
         total_steps += n_steps
         if status == 1:
-            raise SolverError(_left_table(tab, integrate, (tab, mach, 0.0, y_start, rtol,
+            raise SolverError(_left_table(tab, integrate, (tab, m_run, 0.0, y_start, rtol,
                                                           scale_abs * (rtol / settings.rtol), h_cycle, max_step, n_out),
-                                          10**12 if stiff else budget))
+                                          10**12 if stiff else int(budget * share)))
         if status == 2 or not np.all(np.isfinite(y_end)):
             raise SolverError("integration step collapsed (stiff or unphysical state); check the machine data")
         figs = _cycle_figures(y_start, y_end, lay, supply, exhaust, dh_s)
-        history.append({"cycle": cycles, "work_J": figs["work_J"], "m_in_kg": figs["m_in_kg"],
+        if windowed:  # the window's figures as the full cycle's, the next window's start relabelled
+            figs = sym.unfold(figs, lay)
+            p_max[:] = p_max.max()
+            film_max[:] = film_max.max()
+            y_end = sym.relabel(y_end, lay)
+        history.append({"cycle": cycles, "turns": turns, "work_J": figs["work_J"], "m_in_kg": figs["m_in_kg"],
                         "mass_balance_rel": figs["mass_balance_rel"],
                         "energy_balance_rel": figs["energy_balance_rel"]})
         if progress is not None:
-            progress(cycles, figs)
+            progress(cycles, {**figs, "span_rad": mach.cycle * share, "cycle_rad": mach.cycle})
         y = y_end
         balanced = (abs(figs["mass_balance_rel"]) <= settings.tol_mass
                     and abs(figs["energy_balance_rel"]) <= settings.tol_energy)
@@ -212,6 +234,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
                                                           p_peak_Pa=float(p_max.max()), change=change))
             if new_mach is not None:
                 mach, changed, accepted, converged = new_mach, True, False, False
+                sym = rotational_symmetry(mach, supply, exhaust) if settings.symmetric else None
                 # its history (and this cycle) are of the cycle map of the machine before
                 anderson.reset()
                 if final:  # back to settling on the new machine; record later
@@ -225,7 +248,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             # (a pdsim_piston R134a case: 3e-5 mass, 3e-4 energy), so the cycle that converged may have
             # been a quiet one; if the recorded one is not balanced, record the next (a few times)
             recorded += 1
-            if balanced or recorded >= settings.recorded_tries or cycles >= settings.max_cycles:
+            if balanced or recorded >= settings.recorded_tries or turns >= settings.max_cycles:
                 break
             continue
         if prev is not None:
@@ -234,7 +257,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             if dw <= settings.tol_cycle and dm <= settings.tol_cycle and balanced:
                 converged = True
         prev = None if changed else figs  # a cycle of another machine is no reference for convergence
-        if converged or cycles >= settings.max_cycles:
+        if converged or turns >= settings.max_cycles - 1e-9:
             if not traces:
                 break
             final = True  # one more cycle from the settled state (not an Anderson proposal), recorded
@@ -243,7 +266,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             # settle below it within a few tries
             tighten /= 10.0
             continue
-        if not converged and cycles % settings.stall_cycles == 0:
+        if not converged and windows % (settings.stall_cycles * round(1.0 / share)) == 0:
             # still not settled: the step-to-step noise of the tolerance is above the convergence
             # tolerances (fast, starved cases); integrate more tightly from here on
             tighten /= 3.0
@@ -282,7 +305,7 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
     one (the failing cycle integrated again from its start, recorded every DIAGNOSE_STEP_DEG; only on this
     failure: the integrators report no failing state)."""
     mach = args[1]
-    n_out = max(int(round(np.degrees(mach.cycle) / DIAGNOSE_STEP_DEG)), 8)
+    n_out = max(int(round(np.degrees(mach.span if mach.span > 0.0 else mach.cycle) / DIAGNOSE_STEP_DEG)), 8)
     args = args[:-1] + (n_out,)
     n, k = mach.V.shape[0], mach.CA.shape[0]
     out_st = np.zeros((n_out, n, N_COL))
@@ -294,7 +317,7 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
         return f"chamber state left the fluid property table at the start of the cycle ({where})"
     j = int(rows[-1])
     p, T = out_st[j, :, COL_P], out_st[j, :, COL_T]
-    deg = float(np.degrees(mach.cycle)) * j / n_out
+    deg = float(np.degrees(mach.span if mach.span > 0.0 else mach.cycle)) * j / n_out
     seen = (f"last seen at {deg:.1f} shaft deg: {p.min() / 1e5:.4g}-{p.max() / 1e5:.4g} bar, "
             f"{T.min():.4g}-{T.max():.4g} K; {where}")
     x = out_st[j, :, COL_X]

@@ -48,6 +48,9 @@ class MachineArrays(NamedTuple):
     res_s: np.ndarray       # (n_res,) reservoir entropy [J/kg/K]
     heat_model: np.ndarray  # (n_ch,) int64 wall model number
     heat_par: np.ndarray    # (n_ch, N_PAR) wall model parameters
+    # the angle one integration covers [rad]: 0 = the cycle; cycle / n for a machine whose n chambers repeat
+    # every cycle / n (solver/symmetry.py: the steady state from one window and a relabelling)
+    span: float = 0.0
 
 
 # Below this relative pressure difference the orifice flow is linearised in dp. The isentropic mass flux

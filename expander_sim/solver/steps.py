@@ -117,8 +117,10 @@ def _shrink(h, en, expo):
 
 @njit(cache=True, inline="always")
 def _cycle_span(mach, theta0, n_out):
-    """End angle of the cycle, output spacing and smallest step [rad]."""
-    return theta0 + mach.cycle, mach.cycle / n_out, 1e-12 * mach.cycle
+    """End angle of the integration (one cycle, or ``mach.span`` when set), output spacing and smallest
+    step [rad]."""
+    span = mach.span if mach.span > 0.0 else mach.cycle
+    return theta0 + span, span / n_out, 1e-12 * mach.cycle
 
 
 @njit(cache=True, inline="always")

@@ -5,8 +5,8 @@ import numpy as np
 from numba import njit
 
 # Numba's disk cache of this integrator is keyed on this file alone, yet holds the right-hand side compiled
-# into it: a change of kernel.py (or fluids/kernels.py, flow/nozzle.py) reaches it only when this file changes
-# too (last: kernel arrays out of their tuples once per right-hand side; unchoked flux kept per node)
+# into it: a change of kernel.py (or fluids/kernels.py, flow/nozzle.py, steps.py) reaches it only when this file
+# changes too (last: the integrated span, MachineArrays.span, for machines whose chambers repeat)
 from .kernel import new_node_cache, rhs, rhs_part
 from .state import N_COL, i_film, n_controlled
 from .steps import _accept, _cycle_span, _start, _grow, _shrink, _next_h, _record_dense, _track_peak, _trial_norm
