@@ -97,3 +97,17 @@ def test_recorded_traces_are_a_whole_cycle_of_every_chamber():
     p = np.array([c["p_Pa"] for c in res.traces.chambers]).T  # (n_out, 3)
     shifted = np.roll(p[:, 0], p.shape[0] // 3)  # chamber 1 = chamber 0 360 deg later
     assert np.max(np.abs(p[:, 1] - shifted)) <= 0.02 * p.max()
+
+
+def test_a_new_wall_temperature_keeps_the_symmetry_read_before():
+    """The driver re-reads the symmetry for a machine with new wall rows (its wall heat balance): the
+    geometry arrays are the same objects, so only the wall rows are checked."""
+    case = _case(**WANKEL)
+    m = case.mach
+    sym = rotational_symmetry(m, case.supply_paths, case.exhaust_paths)
+    warmer = m._replace(heat_par=m.heat_par * 1.01)
+    assert rotational_symmetry(warmer, case.supply_paths, case.exhaust_paths, known=(m, sym)) is sym
+    odd = m.heat_par.copy()
+    odd[2] *= 1.01
+    assert rotational_symmetry(m._replace(heat_par=odd), case.supply_paths, case.exhaust_paths,
+                               known=(m, sym)) is None

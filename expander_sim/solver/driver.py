@@ -192,10 +192,14 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         windowed = sym is not None and not final
         m_run = sym.window(mach) if windowed else mach
         share = 1.0 / sym.n if windowed else 1.0
+        # the explicit budget is a rate (auto_rhs_per_deg); the first integration from the start state also
+        # carries its transient, which a whole first cycle spreads over the cycle: a first window gets the
+        # cycle's budget, so that a start transient alone does not make a machine "stiff"
+        allowed = budget if windows == 0 else int(budget * share)
         with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"):
             y_end, h_new, n_steps, n_rej, n_rhs, status = integrate(
                 tab, m_run, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
-                out_st, out_flow, film_max, p_max, 10**12 if stiff else int(budget * share))
+                out_st, out_flow, film_max, p_max, 10**12 if stiff else allowed)
         total_rhs += n_rhs
         if status == 3:  # too stiff for explicit steps: redo this cycle linearly implicit
             stiff = True
@@ -209,7 +213,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         if status == 1:
             raise SolverError(_left_table(tab, integrate, (tab, m_run, 0.0, y_start, rtol,
                                                           scale_abs * (rtol / settings.rtol), h_cycle, max_step, n_out),
-                                          10**12 if stiff else int(budget * share)))
+                                          10**12 if stiff else allowed))
         if status == 2 or not np.all(np.isfinite(y_end)):
             raise SolverError("integration step collapsed (stiff or unphysical state); check the machine data")
         figs = _cycle_figures(y_start, y_end, lay, supply, exhaust, dh_s)
@@ -233,8 +237,9 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             new_mach, accepted = on_cycle(SimpleNamespace(**figs, cycle_rad=mach.cycle,
                                                           p_peak_Pa=float(p_max.max()), change=change))
             if new_mach is not None:
+                old_mach = mach
                 mach, changed, accepted, converged = new_mach, True, False, False
-                sym = rotational_symmetry(mach, supply, exhaust) if settings.symmetric else None
+                sym = rotational_symmetry(mach, supply, exhaust, known=(old_mach, sym)) if settings.symmetric else None
                 # its history (and this cycle) are of the cycle map of the machine before
                 anderson.reset()
                 if final:  # back to settling on the new machine; record later

@@ -76,11 +76,25 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.max(np.abs(a - b)) <= SAME_REL * scale)
 
 
-def rotational_symmetry(mach: MachineArrays, supply: list[int], exhaust: list[int]) -> Symmetry | None:
+def _same_walls(mach: MachineArrays) -> bool:
+    n = mach.V.shape[0]
+    return not np.any(mach.heat_model != mach.heat_model[0]) and all(_same(mach.heat_par[c], mach.heat_par[0])
+                                                                   for c in range(n))
+
+
+# the sampled arrays the symmetry is read from besides the wall model's rows
+_GEOMETRY = ("V", "dV", "A_wall", "path_a", "path_b", "CA")
+
+
+def rotational_symmetry(mach: MachineArrays, supply: list[int], exhaust: list[int],
+                        known: tuple[MachineArrays, Symmetry | None] | None = None) -> Symmetry | None:
     """The chambers' rotational symmetry (chamber c + 1 = chamber c shifted by cycle/n, n the number of
     chambers), or None when the sampled arrays do not have it to round-off (then the cycle is integrated
     whole). ``supply``/``exhaust``: the paths the mass in and out are counted on (they must map onto
-    themselves)."""
+    themselves). ``known``: arrays already read and their answer; when ``mach`` holds the same geometry
+    arrays (the same objects: a machine with a new wall temperature) only its wall rows are checked."""
+    if known is not None and all(getattr(mach, f) is getattr(known[0], f) for f in _GEOMETRY):
+        return known[1] if known[1] is not None and _same_walls(mach) else None
     n, n_grid = mach.V.shape
     if n < 2 or n_grid % n:
         return None
@@ -89,8 +103,7 @@ def rotational_symmetry(mach: MachineArrays, supply: list[int], exhaust: list[in
     for rows in (mach.V, mach.dV, mach.A_wall):
         if not all(_same(rows[nxt[c]], np.roll(rows[c], shift)) for c in range(n)):
             return None
-    if np.any(mach.heat_model != mach.heat_model[0]) or not all(_same(mach.heat_par[c], mach.heat_par[0])
-                                                                for c in range(n)):
+    if not _same_walls(mach):
         return None
 
     def moved(node: int) -> int:
