@@ -180,6 +180,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     sym = rotational_symmetry(mach, supply, exhaust) if settings.symmetric else None
     turns = 0.0  # cycles integrated (a window is 1/n of one)
     windows = 0  # integrations (the stall test counts them)
+    first_rhs = 0  # right-hand sides spent in the first cycle (its explicit budget)
     while True:
         y[lay.accumulators] = 0.0
         film_max[:] = y[lay.film]
@@ -192,15 +193,17 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         windowed = sym is not None and not final
         m_run = sym.window(mach) if windowed else mach
         share = 1.0 / sym.n if windowed else 1.0
-        # the explicit budget is a rate (auto_rhs_per_deg); the first integration from the start state also
-        # carries its transient, which a whole first cycle spreads over the cycle: a first window gets the
-        # cycle's budget, so that a start transient alone does not make a machine "stiff"
-        allowed = budget if windows == 0 else int(budget * share)
+        # the explicit budget is a rate (auto_rhs_per_deg); the first integrations from the start state also
+        # carry its transient, which a whole first cycle spreads over the cycle: the windows of the first cycle
+        # share that cycle's budget, so that a start transient alone does not make a machine "stiff"
+        allowed = budget - first_rhs if turns < 1.0 - 1e-9 else int(budget * share)
         with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"):
             y_end, h_new, n_steps, n_rej, n_rhs, status = integrate(
                 tab, m_run, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
                 out_st, out_flow, film_max, p_max, 10**12 if stiff else allowed)
         total_rhs += n_rhs
+        if turns < 1.0 - 1e-9:
+            first_rhs += n_rhs
         if status == 3:  # too stiff for explicit steps: redo this cycle linearly implicit
             stiff = True
             anderson.reset()
