@@ -34,6 +34,9 @@ def add_commands(sub) -> None:
     _add_targets(v, "torque targets of the --cross refits")
     v.add_argument("--in-sample", action="store_true",
                    help="with --cross: one refit per pair on all its series predicts them all (the reference)")
+    v.add_argument("--fit-fluid", default=None, metavar="FLUID",
+                   help="with --cross: one joint refit on this fluid's 10 bar series only predicts the other "
+                        "fluid's (nitrogen: fit on nitrogen only, predict steam)")
     add_executor_args(v)
     add_quiet_arg(v)
     v.set_defaults(func=cmd_validate)
@@ -121,6 +124,8 @@ def cmd_validate(a: argparse.Namespace) -> int:
 
     if a.cross:
         return cmd_cross(a)
+    if a.fit_fluid is not None:
+        raise InputError("fit-fluid", a.fit_fluid, "a fluid of a --cross run (it has no meaning without --cross)")
     if a.plots:
         check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
     check_machines(a.machine)
@@ -165,18 +170,26 @@ def cmd_cross(a: argparse.Namespace) -> int:
 
     if a.max_evals < 1:
         raise InputError("max-evals", a.max_evals, "an integer >= 1")
+    if a.fit_fluid is not None:
+        from .validation import joint
+        from .validation.cross import check_fit_fluid
+
+        if a.in_sample:
+            raise InputError("fit-fluid", a.fit_fluid, "a fit on one fluid alone, so not with --in-sample")
+        check_fit_fluid(joint.load_plan(), a.fit_fluid)  # before any process starts
     check_machines(a.machine)
     with Progress(None, "validate --cross", quiet=a.quiet) as bar, Executor(jobs=a.jobs, scheduler=a.scheduler,
                                                                             fluids=compare.VALIDATED_FLUIDS) as ex:
         recs = cross_records(a.machine, max_evals=a.max_evals, jobs=a.jobs, scheduler=a.scheduler, executor=ex,
-                             targets=a.targets, in_sample=a.in_sample, progress=lambda n, cost, params: bar.update(f"refit evaluation {n}: cost {cost:.4f}"))
+                             targets=a.targets, in_sample=a.in_sample, fit_fluid=a.fit_fluid, progress=lambda n, cost, params: bar.update(f"refit evaluation {n}: cost {cost:.4f}"))
     if a.json:
         keys = {"torque": TORQUE_JSON_KEYS, "mass_flow": QUANTITY_JSON_KEYS, "exhaust_quality": DRYNESS_JSON_KEYS}
         print(json.dumps([{**{k: r[k] for k in keys[r["quantity"]]}, "excluded_series": r["excluded_series"],
                            "series": r["series"], "cross_fit": r["cross_fit"]} for r in recs]))
         return 0
     f = compare.fmt_pct
-    what = "a refit on all its pair's series (in sample)" if a.in_sample else "a fit that left it out"
+    what = ("a refit on all its pair's series (in sample)" if a.in_sample else
+            f"one joint fit on the {a.fit_fluid} series only" if a.fit_fluid else "a fit that left it out")
     print(f"cross-validation: each 10 bar series predicted by {what} (refits: at most {a.max_evals} evaluations "
           f"each, from the machine files' starting values; torque targets: {a.targets})")
     fits = {}

@@ -51,3 +51,42 @@ def test_cross_records_name_the_excluded_series(monkeypatch):
                                                / abs(r["torque_measured_Nm"]))
     s = cross.cross_summary(recs)
     assert s["n"] == 10 and set(s["series"]) == {"counterflow/solenoid/steam:10", "counterflow/solenoid/nitrogen:10"}
+
+
+def test_a_plan_of_one_fluid_keeps_only_its_series():
+    from expander_sim.validation import joint
+
+    plan = joint.load_plan()
+    n2 = plan.only_fluid("nitrogen")
+    assert [m.label for m in n2.members] == [m.label for m in plan.members]  # every member has nitrogen runs
+    assert all(f == "nitrogen" for m in n2.members for f, _p in m.series + m.max_power)
+    assert any(m.max_power for m in n2.members)  # the port's 45.3 W in nitrogen stays (App. Table 16)
+    assert cross.plan_fluids(plan) == ["nitrogen", "steam"]
+
+
+def test_fit_on_nitrogen_only_predicts_every_steam_series(monkeypatch):
+    """The "fit on nitrogen only, predict steam" check (issue 10): one joint refit on the nitrogen series alone
+    (one evaluation here) predicts the steam series, each record naming its series as left out."""
+    from expander_sim.executor import Executor
+
+    with Executor(jobs=1) as ex:
+        recs = cross.cross_records(["counterflow"], max_evals=1, jobs=1, executor=ex, fit_fluid="nitrogen")
+    torque = [r for r in recs if r["quantity"] == "torque"]
+    assert len(torque) == 5 and all(r["fluid"] == "steam" for r in torque)
+    for r in torque:
+        assert r["excluded_series"] == "counterflow/solenoid/steam:10"
+        assert r["cross_fit"]["how"] == "joint refit on the nitrogen series only"
+        assert r["torque_sim_Nm"] is not None
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["validate", "--cross", "--fit-fluid", "water"], "fit-fluid: 'water'"),
+    (["validate", "--fit-fluid", "nitrogen"], "fit-fluid: 'nitrogen'"),
+    (["validate", "--cross", "--in-sample", "--fit-fluid", "nitrogen"], "fit-fluid: 'nitrogen'"),
+])
+def test_fit_fluid_errors_name_the_flag(argv, flag, capsys):
+    from expander_sim.cli import main
+
+    assert main(argv) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and flag in err[0], err

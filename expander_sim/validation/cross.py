@@ -13,6 +13,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from ..errors import InputError
 from ..machine import load_machine
 from . import compare
 from . import joint
@@ -80,14 +81,18 @@ def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None
 
 def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jobs: int | None = None,
                   scheduler: str | None = None, executor=None, progress: Callable | None = None,
-                  targets: str = "table", in_sample: bool = False) -> list[dict]:
+                  targets: str = "table", in_sample: bool = False, fit_fluid: str | None = None) -> list[dict]:
     """Torque, mass-flow and exhaust-quality records of every 10 bar series, each from a fit that left it
     out (``excluded_series``, ``cross_fit`` say which and how); ``in_sample``: one refit per pair on its
     whole plan predicts every series (``excluded_series`` "none"), the reference at the same budget;
-    ``targets`` the fits' torque targets (calibrate.fit_points)."""
+    ``targets`` the fits' torque targets (calibrate.fit_points). ``fit_fluid`` (issue 10: "fit on nitrogen
+    only, predict steam"): one joint refit on that fluid's series alone predicts every series of the other
+    fluids (each record's ``excluded_series`` its own series, left out with all of its fluid's)."""
     pairs = sorted({(r["machine"], r["inlet"]) for r in compare.torque_rows(machines)})
     plan = joint.load_plan()
     out = []
+    if fit_fluid is not None:
+        return fluid_cross_records(plan, fit_fluid, machines, max_evals, jobs, scheduler, executor, progress)
     if plan is not None:
         out += joint_cross_records(plan, machines, max_evals, jobs, scheduler, executor, progress, in_sample)
     for machine, inlet in pairs:
@@ -151,6 +156,42 @@ def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None,
                                             progress=progress, exclude=series, executor=executor)
                 fit = _refit(rep, f"joint refit without {m.label}/{fluid}:{p:g}")
             out += series_records(series, lambda row, f=fit: run_params(row, f["values"]), fit, executor, in_sample)
+    return out
+
+
+def plan_fluids(plan: "joint.JointPlan") -> list[str]:
+    """The fluids the joint plan's series are measured in."""
+    return sorted({f for m in plan.members for f, _p in m.series})
+
+
+def check_fit_fluid(plan: "joint.JointPlan | None", fit_fluid: str) -> None:
+    """``fit_fluid`` is one of the joint plan's fluids and another is left to predict, else InputError."""
+    if plan is None:
+        raise InputError("fit-fluid", fit_fluid, "a joint calibration plan (validation_data/joint_fit.toml)")
+    fluids = plan_fluids(plan)
+    if fit_fluid not in fluids or len(fluids) < 2:
+        raise InputError("fit-fluid", fit_fluid, "one of the joint plan's fluids (" + ", ".join(fluids)
+                         + ") with another fluid left to predict")
+
+
+def fluid_cross_records(plan: "joint.JointPlan", fit_fluid: str, machines: Iterable[str] | None, max_evals: int,
+                        jobs: int | None, scheduler: str | None, executor, progress: Callable | None) -> list[dict]:
+    """Every series of the other fluids predicted by one joint fit on ``fit_fluid``'s series alone. A
+    parameter only the other fluids' points see (the steam condensation coefficient, the apex seals'
+    thermal closure, the valve's hot-seat gap) keeps its starting value: the prediction is then a priori."""
+    check_fit_fluid(plan, fit_fluid)
+    rep = joint.calibrate_joint(plan.only_fluid(fit_fluid), jobs=jobs, scheduler=scheduler, max_evals=max_evals,
+                                progress=progress, write=False, executor=executor)
+    fit = _refit(rep, f"joint refit on the {fit_fluid} series only")
+    run_params = joint.run_params_for(plan)
+    out = []
+    for m in plan.members:
+        if machines and m.machine not in machines:
+            continue
+        for fluid, p in m.series:
+            if fluid != fit_fluid:
+                out += series_records((m.machine, m.inlet, fluid, p), lambda row, f=fit: run_params(row, f["values"]),
+                                      fit, executor, False)
     return out
 
 

@@ -76,6 +76,16 @@ class JointPlan:
     def member(self, machine: str, inlet: str) -> Member | None:
         return next((m for m in self.members if (m.machine, m.inlet) == (machine, inlet)), None)
 
+    def only_fluid(self, fluid: str) -> "JointPlan":
+        """The plan with only the series of ``fluid`` (cross-validation: fit on nitrogen only, predict steam)."""
+        ms = []
+        for m in self.members:
+            keep = tuple(s for s in m.series if s[0] == fluid)
+            if keep:
+                ms.append(Member(m.machine, m.inlet, keep, tuple(s for s in m.max_power if s[0] == fluid)))
+        return JointPlan(tuple(ms), self.valve_parameters, self.machine_parameters, self.targets,
+                         self.mass_flow_weight, self.dryness_weight, self.path, self.fit_brake)
+
     def without(self, excluded: tuple[str, str, str, float]) -> "JointPlan":
         """The plan with one series (machine, inlet, fluid, bar) left out (cross-validation)."""
         ms = []
