@@ -192,17 +192,19 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         # the recorded cycle is integrated whole: its traces are every chamber's own
         windowed = sym is not None and not final
         m_run = sym.window(mach) if windowed else mach
-        share = 1.0 / sym.n if windowed else 1.0
+        per_cycle = sym.n if windowed else 1  # integrations a cycle takes
+        share = 1.0 / per_cycle
+        first_cycle = turns < 1.0 - 1e-9
         # the explicit budget is a rate (auto_rhs_per_deg); the first integrations from the start state also
         # carry its transient, which a whole first cycle spreads over the cycle: the windows of the first cycle
         # share that cycle's budget, so that a start transient alone does not make a machine "stiff"
-        allowed = budget - first_rhs if turns < 1.0 - 1e-9 else int(budget * share)
+        allowed = budget - first_rhs if first_cycle else int(budget * share)
         with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"):
             y_end, h_new, n_steps, n_rej, n_rhs, status = integrate(
                 tab, m_run, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
                 out_st, out_flow, film_max, p_max, 10**12 if stiff else allowed)
         total_rhs += n_rhs
-        if turns < 1.0 - 1e-9:
+        if first_cycle:
             first_rhs += n_rhs
         if status == 3:  # too stiff for explicit steps: redo this cycle linearly implicit
             stiff = True
@@ -274,7 +276,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             # settle below it within a few tries
             tighten /= 10.0
             continue
-        if not converged and windows % (settings.stall_cycles * round(1.0 / share)) == 0:
+        if not converged and windows % (settings.stall_cycles * per_cycle) == 0:
             # still not settled: the step-to-step noise of the tolerance is above the convergence
             # tolerances (fast, starved cases); integrate more tightly from here on
             tighten /= 3.0
@@ -313,7 +315,8 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
     one (the failing cycle integrated again from its start, recorded every DIAGNOSE_STEP_DEG; only on this
     failure: the integrators report no failing state)."""
     mach = args[1]
-    n_out = max(int(round(np.degrees(mach.span if mach.span > 0.0 else mach.cycle) / DIAGNOSE_STEP_DEG)), 8)
+    span_deg = float(np.degrees(mach.span if mach.span > 0.0 else mach.cycle))  # the integration that failed
+    n_out = max(int(round(span_deg / DIAGNOSE_STEP_DEG)), 8)
     args = args[:-1] + (n_out,)
     n, k = mach.V.shape[0], mach.CA.shape[0]
     out_st = np.zeros((n_out, n, N_COL))
@@ -325,7 +328,7 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
         return f"chamber state left the fluid property table at the start of the cycle ({where})"
     j = int(rows[-1])
     p, T = out_st[j, :, COL_P], out_st[j, :, COL_T]
-    deg = float(np.degrees(mach.span if mach.span > 0.0 else mach.cycle)) * j / n_out
+    deg = span_deg * j / n_out
     seen = (f"last seen at {deg:.1f} shaft deg: {p.min() / 1e5:.4g}-{p.max() / 1e5:.4g} bar, "
             f"{T.min():.4g}-{T.max():.4g} K; {where}")
     x = out_st[j, :, COL_X]

@@ -76,26 +76,25 @@ class JointPlan:
     def member(self, machine: str, inlet: str) -> Member | None:
         return next((m for m in self.members if (m.machine, m.inlet) == (machine, inlet)), None)
 
-    def only_fluid(self, fluid: str) -> "JointPlan":
-        """The plan with only the series of ``fluid`` (cross-validation: fit on nitrogen only, predict steam)."""
+    def keeping(self, keep: Callable[[str, str, str, float], bool]) -> "JointPlan":
+        """The plan with only the series (and maximum powers) ``keep(machine, inlet, fluid, bar)`` is true of; a
+        member with no series left is dropped (cross-validation)."""
         ms = []
         for m in self.members:
-            keep = tuple(s for s in m.series if s[0] == fluid)
-            if keep:
-                ms.append(Member(m.machine, m.inlet, keep, tuple(s for s in m.max_power if s[0] == fluid)))
+            series = tuple(s for s in m.series if keep(m.machine, m.inlet, *s))
+            if series:
+                powers = tuple(s for s in m.max_power if keep(m.machine, m.inlet, *s))
+                ms.append(Member(m.machine, m.inlet, series, powers))
         return JointPlan(tuple(ms), self.valve_parameters, self.machine_parameters, self.targets,
                          self.mass_flow_weight, self.dryness_weight, self.path, self.fit_brake)
 
+    def only_fluid(self, fluid: str) -> "JointPlan":
+        """The plan with only the series of ``fluid`` (cross-validation: fit on nitrogen only, predict steam)."""
+        return self.keeping(lambda _m, _i, f, _p: f == fluid)
+
     def without(self, excluded: tuple[str, str, str, float]) -> "JointPlan":
         """The plan with one series (machine, inlet, fluid, bar) left out (cross-validation)."""
-        ms = []
-        for m in self.members:
-            keep = tuple(s for s in m.series if (m.machine, m.inlet, *s) != tuple(excluded))
-            if keep:
-                ms.append(Member(m.machine, m.inlet, keep,
-                                 tuple(s for s in m.max_power if (m.machine, m.inlet, *s) != tuple(excluded))))
-        return JointPlan(tuple(ms), self.valve_parameters, self.machine_parameters, self.targets,
-                         self.mass_flow_weight, self.dryness_weight, self.path, self.fit_brake)
+        return self.keeping(lambda *series: series != tuple(excluded))
 
 
 def _series(where: str, items) -> tuple[tuple[str, float], ...]:
