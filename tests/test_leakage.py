@@ -49,6 +49,30 @@ def test_wankel_paths_by_hand():
     assert all(p[2] == "exhaust" for p in paths[3:])
 
 
+def test_hot_seal_gaps_close_by_hand():
+    """The apex and side gaps close with the seal temperature, each by its own coefficient, floored at 5 %."""
+    from dataclasses import replace
+
+    from expander_sim.geometry.wankel import flank_arc_length
+
+    flank = flank_arc_length(0.0029, 0.030)
+    params = {"apex_gap_m": 20e-6, "side_gap_m": 30e-6, "Cd_apex": 0.7, "Cd_side": 0.5,
+              "apex_closure_per_100K": 0.4, "side_closure_per_100K": 0.2}
+    cold = leakage_paths(replace(WANKEL, seal_temperature_K=303.15), params)
+    hot = leakage_paths(replace(WANKEL, seal_temperature_K=453.15), params)
+    assert cold[0][3] == pytest.approx(0.7 * 20e-6 * 0.011, rel=1e-12)
+    assert cold[3][3] == pytest.approx(0.5 * 30e-6 * 2 * flank, rel=1e-12)
+    assert hot[0][3] == pytest.approx(0.7 * 20e-6 * (1 - 0.4 * 1.5) * 0.011, rel=1e-12)
+    assert hot[3][3] == pytest.approx(0.5 * 30e-6 * (1 - 0.2 * 1.5) * 2 * flank, rel=1e-12)
+    # no closure without a seal temperature (a cold machine), and never below 5 % of the cold gap
+    assert leakage_paths(WANKEL, params)[3][3] == pytest.approx(cold[3][3], rel=1e-12)
+    shut = leakage_paths(replace(WANKEL, seal_temperature_K=453.15), {**params, "side_closure_per_100K": 0.6,
+                                                                     "side_gap_m": 30e-6})
+    assert shut[3][3] == pytest.approx(0.5 * 30e-6 * 0.1 * 2 * flank, rel=1e-12)
+    very_hot = leakage_paths(replace(WANKEL, seal_temperature_K=700.0), {**params, "side_closure_per_100K": 0.6})
+    assert very_hot[3][3] == pytest.approx(0.5 * 30e-6 * 0.05 * 2 * flank, rel=1e-12)
+
+
 def test_piston_paths_by_hand():
     d = LEAKAGE_PARAMS
     uni = leakage_paths(piston(MachineKind.UNIFLOW, 0.0165))

@@ -44,6 +44,9 @@ LEAKAGE_PARAMS: dict[str, Parameter] = {
                                       "the tips grew and jammed with steam (thesis 3.4, 3.6)"),
     "Cd_apex": Parameter(0.7, 0.1, 1.0, "-", "short gap, sharp edge ~0.6-0.8"),
     "side_gap_m": Parameter(10e-6, 2e-6, 50e-6, "m", "rotor face to side housing (per face)"),
+    "side_closure_per_100K": Parameter(0.0, 0.0, 0.6, "1/(100 K)", "thermal growth of the rotor's width against the side "
+                                      "housings: the hot side gap is side_gap x (1 - c (T_seal - 303.15 K)/100 K), "
+                                      "floored at 5 %"),
     "Cd_side": Parameter(0.5, 0.05, 1.0, "-", "long gap along the face: lower (viscous_gap_cd)"),
     "ring_gap_m": Parameter(5e-6, 1e-6, 30e-6, "m", "equivalent radial clearance around the bore (ring-less lapped piston)"),
     "Cd_ring": Parameter(0.3, 0.02, 1.0, "-", "piston land ~ 5-10 mm long: strongly viscous (viscous_gap_cd)"),
@@ -74,23 +77,27 @@ def gap_area(Cd: float, gap: float, length: float) -> float:
 T_SEAL_REF = 303.15  # [K] temperature at which apex_gap_m is the clearance (cold, nitrogen runs)
 
 
-def apex_hot_factor(params: dict, T_seal: float | None) -> float:
-    """Fraction of the cold apex gap left when the seals run at T_seal [K] (thermal growth of the tips)."""
+def hot_factor(params: dict, key: str, T_seal: float | None) -> float:
+    """Fraction of a cold seal gap left when the seals run at T_seal [K]: 1 - c (T_seal - 303.15 K)/100 K,
+    floored at 5 %, with c the closure ``key`` (thermal growth of the rotor against the housing)."""
     if T_seal is None:
         return 1.0
-    c = _param(params, "apex_closure_per_100K")
+    c = _param(params, key)
     return max(0.05, 1.0 - c * max(0.0, float(T_seal) - T_SEAL_REF) / 100.0)
 
 
 def apex_seal_area(params: dict, B: float, T_seal: float | None = None) -> float:
     """Cd*A of one Wankel apex seal [m2]: Cd_apex * apex_gap * rotor width B [m], the gap reduced by the
-    seal's thermal growth at T_seal [K] (:func:`apex_hot_factor`; None = cold)."""
-    return gap_area(_param(params, "Cd_apex"), _param(params, "apex_gap_m") * apex_hot_factor(params, T_seal), B)
+    seal's thermal growth at T_seal [K] (:func:`hot_factor`; None = cold)."""
+    hot = hot_factor(params, "apex_closure_per_100K", T_seal)
+    return gap_area(_param(params, "Cd_apex"), _param(params, "apex_gap_m") * hot, B)
 
 
-def side_seal_area(params: dict, flank_length: float) -> float:
-    """Cd*A of the side clearance of one Wankel chamber [m2]: Cd_side * side_gap * 2 * flank arc [m]."""
-    return gap_area(_param(params, "Cd_side"), _param(params, "side_gap_m"), 2.0 * flank_length)
+def side_seal_area(params: dict, flank_length: float, T_seal: float | None = None) -> float:
+    """Cd*A of the side clearance of one Wankel chamber [m2]: Cd_side * side_gap * 2 * flank arc [m], the gap
+    reduced by the rotor's axial growth at T_seal [K] (:func:`hot_factor`; None = cold)."""
+    hot = hot_factor(params, "side_closure_per_100K", T_seal)
+    return gap_area(_param(params, "Cd_side"), _param(params, "side_gap_m") * hot, 2.0 * flank_length)
 
 
 def blowby_area(params: dict, bore: float) -> float:
@@ -131,7 +138,7 @@ def leakage_paths(info: MachineInfo, params: dict | None = None) -> list[tuple]:
     if kind is MachineKind.WANKEL:
         e, R, B = info.eccentricity_m, info.generating_radius_m, info.rotor_width_m
         ca_apex = apex_seal_area(params, B, info.seal_temperature_K)
-        ca_side = side_seal_area(params, float(flank_arc_length(e, R)))
+        ca_side = side_seal_area(params, float(flank_arc_length(e, R)), info.seal_temperature_K)
         for k in range(3):
             # chamber k's trailing apex separates it from chamber k+1 (which it leads)
             out.append((f"apex_seal_{k}{(k + 1) % 3}", k, (k + 1) % 3, ca_apex))

@@ -54,7 +54,8 @@ _BY_KEY: dict[str, float] = {
     # wall balance
     "outer_area_m2": 2.0, "outer_diameter_m": 1.0, "UA_mount_W_K": 1.0, "emissivity": 0.0,
     # ratios and coefficients
-    "heat_multiplier": 0.0, "h_cond": 0.0, "apex_closure_per_100K": 0.0, "k_close_delay": 0.0,
+    "heat_multiplier": 0.0, "h_cond": 0.0, "apex_closure_per_100K": 0.0, "side_closure_per_100K": 0.0,
+    "k_close_delay": 0.0,
     "hot_close_per_100K": 0.0,
     "flow_ratio": 0.0, "exhaust_dp_fraction": 0.0, "k": 0.0, "Cd": 0.0, "port_feed_Cd": 0.0,
     "cycle_deg": 0.0, "tau_drain_deg": 0.0,
