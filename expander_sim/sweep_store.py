@@ -1,9 +1,9 @@
 """A sweep's CSV table on disk that survives being killed at any moment and resumes without duplicates.
 
 Each row carries ``case_key``: every input of its point (:func:`case_key`), so a rerun of the same command
-knows which points are done. A finished row is appended with one ``write()`` of the whole line, then
-flushed and fsynced: a process killed at any instant (even SIGKILL) leaves either the full line or
-nothing of it. A partial last line (a crash of the machine itself mid-write) is cut off on resume. When
+knows which points are done. A finished row is appended durably (durable.AppendLog: one ``write()`` of the
+whole line, then fsync; a process killed at any instant, even by SIGKILL, leaves either the full line or
+nothing of it, and a partial last line from a crash of the machine itself is cut off on resume). When
 every point is in, the table is rewritten in the sweep's own order (write a temporary file, fsync, rename
 over), so the final file does not depend on which worker finished first.
 """
@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 from typing import Iterable
 
+from .durable import AppendLog, fsync_dir
 from .errors import InputError
 
 KEY_COLUMN = "case_key"
@@ -38,19 +39,6 @@ def _line(columns: list[str], row: dict) -> str:
     return buf.getvalue()
 
 
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 class SweepStore:
     """The rows of one CSV file, keyed by ``case_key``; open it, :meth:`append` rows, :meth:`finish`."""
 
@@ -58,38 +46,24 @@ class SweepStore:
         self.path = Path(path)
         self.columns = list(columns) if KEY_COLUMN in columns else list(columns) + [KEY_COLUMN]
         self.rows: dict[str, dict] = {}   # key -> row as read back (strings), first occurrence wins
-        self._fd: int | None = None
         self._open()
 
     def _open(self) -> None:
         header = ",".join(self.columns) + "\n"
-        text = self.path.read_text() if self.path.exists() else ""
-        if text and not text.endswith("\n"):
-            # a line cut by a crash mid-write: drop it (its point is simply run again)
-            text = text[: text.rfind("\n") + 1]
-            with open(self.path, "r+") as f:
-                f.truncate(len(text.encode()))
-                f.flush()
-                os.fsync(f.fileno())
+        self._log = AppendLog(self.path)
+        text = self._log.text
         if text:
             lines = text.splitlines(keepends=True)
             if lines[0] != header:
+                self._log.close()
                 raise InputError("out", str(self.path), "a new file or a table written by this `expsim sweep` "
                                  f"(columns {','.join(self.columns)})")
             for row in csv.DictReader(io.StringIO(text)):
                 key = row.get(KEY_COLUMN)
                 if key and key not in self.rows:
                     self.rows[key] = row
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        if not text:
-            self._write(header)
-
-    def _write(self, text: str) -> None:
-        data = text.encode()
-        n = os.write(self._fd, data)  # one system call: a kill leaves all of the line or none of it
-        if n != len(data):
-            raise OSError(f"short write to {self.path} ({n} of {len(data)} bytes)")
-        os.fsync(self._fd)
+        else:
+            self._log.write(header)
 
     def __contains__(self, key: str) -> bool:
         return key in self.rows
@@ -99,13 +73,11 @@ class SweepStore:
         if key in self.rows:
             return
         full = {**row, KEY_COLUMN: key}
-        self._write(_line(self.columns, full))
+        self._log.write(_line(self.columns, full))
         self.rows[key] = {c: str(full.get(c, "")) for c in self.columns}
 
     def close(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
+        self._log.close()
 
     def finish(self, order: Iterable[str]) -> None:
         """Rewrite the table atomically: rows of other sweeps first (as found), then ``order``'s rows in
@@ -122,4 +94,4 @@ class SweepStore:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, self.path)
-        _fsync_dir(self.path.parent)
+        fsync_dir(self.path.parent)

@@ -37,6 +37,9 @@ def add_commands(sub) -> None:
     v.add_argument("--fit-fluid", default=None, metavar="FLUID",
                    help="with --cross: one joint refit on this fluid's 10 bar series only predicts the other "
                         "fluid's (nitrogen: fit on nitrogen only, predict steam)")
+    v.add_argument("--checkpoint", default=None, metavar="FILE",
+                   help="with --cross: keep each finished refit in FILE; the same command run again takes the "
+                        "refits of the same inputs from it and runs only the rest (a killed run loses none)")
     add_executor_args(v)
     add_quiet_arg(v)
     v.set_defaults(func=cmd_validate)
@@ -126,6 +129,8 @@ def cmd_validate(a: argparse.Namespace) -> int:
         return cmd_cross(a)
     if a.fit_fluid is not None:
         raise InputError("fit-fluid", a.fit_fluid, "a fluid of a --cross run (it has no meaning without --cross)")
+    if a.checkpoint is not None:
+        raise InputError("checkpoint", a.checkpoint, "a file of a --cross run (it has no meaning without --cross)")
     if a.plots:
         check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
     check_machines(a.machine)
@@ -178,10 +183,25 @@ def cmd_cross(a: argparse.Namespace) -> int:
             raise InputError("fit-fluid", a.fit_fluid, "a fit on one fluid alone, so not with --in-sample")
         check_fit_fluid(joint.load_plan(), a.fit_fluid)  # before any process starts
     check_machines(a.machine)
-    with Progress(None, "validate --cross", quiet=a.quiet) as bar, Executor(jobs=a.jobs, scheduler=a.scheduler,
-                                                                            fluids=compare.VALIDATED_FLUIDS) as ex:
-        recs = cross_records(a.machine, max_evals=a.max_evals, jobs=a.jobs, scheduler=a.scheduler, executor=ex,
-                             targets=a.targets, in_sample=a.in_sample, fit_fluid=a.fit_fluid, progress=lambda n, cost, params: bar.update(f"refit evaluation {n}: cost {cost:.4f}"))
+    checkpoint = None
+    if a.checkpoint is not None:
+        from .validation.checkpoint import RefitCheckpoint
+
+        check_output_path("checkpoint", a.checkpoint)
+        checkpoint = RefitCheckpoint(a.checkpoint, {"max_evals": a.max_evals, "targets": a.targets,
+                                                    "in_sample": a.in_sample, "fit_fluid": a.fit_fluid})
+    try:
+        with Progress(None, "validate --cross", quiet=a.quiet) as bar, \
+                Executor(jobs=a.jobs, scheduler=a.scheduler, fluids=compare.VALIDATED_FLUIDS) as ex:
+            recs = cross_records(a.machine, max_evals=a.max_evals, jobs=a.jobs, scheduler=a.scheduler, executor=ex,
+                                 targets=a.targets, in_sample=a.in_sample, fit_fluid=a.fit_fluid,
+                                 checkpoint=checkpoint,
+                                 progress=lambda n, cost, params: bar.update(f"refit evaluation {n}: cost {cost:.4f}"))
+    finally:
+        if checkpoint is not None:
+            checkpoint.close()
+            print(f"validate --cross: {checkpoint.reused} refit(s) taken from {a.checkpoint}, {checkpoint.run} run and "
+                  "kept there", file=sys.stderr)
     if a.json:
         keys = {"torque": TORQUE_JSON_KEYS, "mass_flow": QUANTITY_JSON_KEYS, "exhaust_quality": DRYNESS_JSON_KEYS}
         print(json.dumps([{**{k: r[k] for k in keys[r["quantity"]]}, "excluded_series": r["excluded_series"],

@@ -17,6 +17,7 @@ from ..errors import InputError
 from ..machine import load_machine
 from . import compare
 from . import joint
+from .checkpoint import RefitCheckpoint, kept
 from .calibrate import calibrate, fit_plan, fit_points, without_series
 from .intervals import condition_key, fitted_parameters
 
@@ -81,29 +82,35 @@ def cross_fit(machine: str, spec, inlet: str, excluded: tuple[str, float] | None
 
 def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jobs: int | None = None,
                   scheduler: str | None = None, executor=None, progress: Callable | None = None,
-                  targets: str = "table", in_sample: bool = False, fit_fluid: str | None = None) -> list[dict]:
+                  targets: str = "table", in_sample: bool = False, fit_fluid: str | None = None,
+                  checkpoint: RefitCheckpoint | None = None) -> list[dict]:
     """Torque, mass-flow and exhaust-quality records of every 10 bar series, each from a fit that left it
     out (``excluded_series``, ``cross_fit`` say which and how); ``in_sample``: one refit per pair on its
     whole plan predicts every series (``excluded_series`` "none"), the reference at the same budget;
     ``targets`` the fits' torque targets (calibrate.fit_points). ``fit_fluid`` (issue 10: "fit on nitrogen
     only, predict steam"): one joint refit on that fluid's series alone predicts every series of the other
-    fluids (each record's ``excluded_series`` its own series, left out with all of its fluid's)."""
+    fluids (each record's ``excluded_series`` its own series, left out with all of its fluid's). ``checkpoint``:
+    every refit taken from it when it holds one of the same inputs, else run and kept in it as it finishes."""
     pairs = sorted({(r["machine"], r["inlet"]) for r in compare.torque_rows(machines)})
     plan = joint.load_plan()
     out = []
     if fit_fluid is not None:
-        return fluid_cross_records(plan, fit_fluid, machines, max_evals, jobs, scheduler, executor, progress)
+        return fluid_cross_records(plan, fit_fluid, machines, max_evals, jobs, scheduler, executor, progress,
+                                   checkpoint)
     if plan is not None:
-        out += joint_cross_records(plan, machines, max_evals, jobs, scheduler, executor, progress, in_sample)
+        out += joint_cross_records(plan, machines, max_evals, jobs, scheduler, executor, progress, in_sample,
+                                   checkpoint)
     for machine, inlet in pairs:
         spec = load_machine(machine)
         if inlet not in (spec.data.get("calibrate") or {}) or (plan is not None and plan.member(machine, inlet)):
             continue
-        shared = cross_fit(machine, spec, inlet, None, max_evals, jobs, scheduler, progress, targets, executor) \
-            if in_sample else None
+        shared = kept(checkpoint, f"{machine}/{inlet} in sample",
+                      lambda: cross_fit(machine, spec, inlet, None, max_evals, jobs, scheduler, progress, targets,
+                                        executor)) if in_sample else None
         for fluid, p in pair_series(machine, inlet):
-            fit = shared or cross_fit(machine, spec, inlet, (fluid, p), max_evals, jobs, scheduler, progress, targets,
-                                      executor)
+            fit = shared or kept(checkpoint, f"{machine}/{inlet} without {fluid}:{p:g}",
+                                 lambda: cross_fit(machine, spec, inlet, (fluid, p), max_evals, jobs, scheduler,
+                                                   progress, targets, executor))
             out += series_records((machine, inlet, fluid, p), lambda row, f=fit: f["values"], fit, executor, in_sample)
     return out
 
@@ -135,26 +142,26 @@ def series_records(series: tuple[str, str, str, float], run_params: Callable[[di
 
 
 def joint_cross_records(plan: "joint.JointPlan", machines: Iterable[str] | None, max_evals: int, jobs: int | None,
-                        scheduler: str | None, executor, progress: Callable | None, in_sample: bool) -> list[dict]:
+                        scheduler: str | None, executor, progress: Callable | None, in_sample: bool,
+                        checkpoint: RefitCheckpoint | None = None) -> list[dict]:
     """Each series of the joint plan predicted by a joint fit that left it out (or, ``in_sample``, by one
     joint refit on every series at the same budget)."""
     run_params = joint.run_params_for(plan)
     shared = None
     if in_sample:
-        rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
-                                    write=False, executor=executor)
-        shared = _refit(rep, "joint refit on every series (in sample)")
+        shared = kept(checkpoint, "joint in sample", lambda: _refit(joint.calibrate_joint(
+            plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress, write=False,
+            executor=executor), "joint refit on every series (in sample)"))
     out = []
     for m in plan.members:
         if machines and m.machine not in machines:
             continue
         for fluid, p in m.series:
             series = (m.machine, m.inlet, fluid, p)
-            fit = shared
-            if fit is None:
-                rep = joint.calibrate_joint(plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals,
-                                            progress=progress, exclude=series, executor=executor)
-                fit = _refit(rep, f"joint refit without {m.label}/{fluid}:{p:g}")
+            label = f"{m.label}/{fluid}:{p:g}"
+            fit = shared or kept(checkpoint, f"joint without {label}", lambda: _refit(joint.calibrate_joint(
+                plan, jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress, exclude=series,
+                executor=executor), f"joint refit without {label}"))
             out += series_records(series, lambda row, f=fit: run_params(row, f["values"]), fit, executor, in_sample)
     return out
 
@@ -175,14 +182,15 @@ def check_fit_fluid(plan: "joint.JointPlan | None", fit_fluid: str) -> None:
 
 
 def fluid_cross_records(plan: "joint.JointPlan", fit_fluid: str, machines: Iterable[str] | None, max_evals: int,
-                        jobs: int | None, scheduler: str | None, executor, progress: Callable | None) -> list[dict]:
+                        jobs: int | None, scheduler: str | None, executor, progress: Callable | None,
+                        checkpoint: RefitCheckpoint | None = None) -> list[dict]:
     """Every series of the other fluids predicted by one joint fit on ``fit_fluid``'s series alone. A
     parameter only the other fluids' points see (the steam condensation coefficient, the apex seals'
     thermal closure, the valve's hot-seat gap) keeps its starting value: the prediction is then a priori."""
     check_fit_fluid(plan, fit_fluid)
-    rep = joint.calibrate_joint(plan.only_fluid(fit_fluid), jobs=jobs, scheduler=scheduler, max_evals=max_evals,
-                                progress=progress, write=False, executor=executor)
-    fit = _refit(rep, f"joint refit on the {fit_fluid} series only")
+    fit = kept(checkpoint, f"joint on {fit_fluid} only", lambda: _refit(joint.calibrate_joint(
+        plan.only_fluid(fit_fluid), jobs=jobs, scheduler=scheduler, max_evals=max_evals, progress=progress,
+        write=False, executor=executor), f"joint refit on the {fit_fluid} series only"))
     run_params = joint.run_params_for(plan)
     out = []
     for m in plan.members:

@@ -1,0 +1,56 @@
+"""Files that survive their writer being killed at any moment: an append-only log of whole lines, and the
+fsync of a directory after an atomic rename.
+
+A line is appended with one ``write()`` of all of it, then fsynced: a process killed at any instant (even
+SIGKILL) leaves either the full line or nothing of it. A partial last line (a crash of the machine itself
+mid-write) is cut off when the log is opened again. Used by the sweep table (sweep_store.py) and by the
+refits a cross-validation keeps (validation/checkpoint.py).
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def fsync_dir(path: Path) -> None:
+    """Make a rename inside directory ``path`` durable (where the platform allows it)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+class AppendLog:
+    """A text file opened for durable appends; ``text`` is what it held when opened (whole lines only)."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        text = self.path.read_text() if self.path.exists() else ""
+        if text and not text.endswith("\n"):
+            # a line cut by a crash mid-write: drop it (its work is simply done again)
+            text = text[: text.rfind("\n") + 1]
+            with open(self.path, "r+") as f:
+                f.truncate(len(text.encode()))
+                f.flush()
+                os.fsync(f.fileno())
+        self.text = text
+        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+
+    def write(self, text: str) -> None:
+        """Append ``text`` (whole lines) with one system call, then fsync."""
+        data = text.encode()
+        n = os.write(self._fd, data)  # one system call: a kill leaves all of the line or none of it
+        if n != len(data):
+            raise OSError(f"short write to {self.path} ({n} of {len(data)} bytes)")
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
