@@ -142,6 +142,18 @@ def _wall_rows(enabled: frozenset[str], model_name: str, fl: Fluid, sm: SampledM
                              condensation=None if "condensation" in enabled else False, **hp)
 
 
+def check_conditions(fluid: str, p_supply: float, T_supply: float | None = None, p_exhaust: float | None = None,
+                     superheat: float | None = None):
+    """The fluid, the exhaust pressure [Pa] and the supply state of an operating point, each checked (an
+    InputError naming the flag): what a sweep checks for all its points before it runs any."""
+    fl = get_fluid(fluid)
+    p_exhaust = exhaust_pressure(fl, p_exhaust)
+    check_pressure(fl, p_supply, "p")
+    if p_supply <= p_exhaust:
+        raise InputError("p", f"{p_supply / 1e5:g}bar", f"above the exhaust pressure {p_exhaust / 1e5:g}bar")
+    return fl, p_exhaust, supply_state(fl, p_supply, T_supply, superheat)
+
+
 def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_supply: float = 10e5,
              rpm: float = 600.0, inlet: str | None = None, T_supply: float | None = None,
              p_exhaust: float | None = None, open_deg: float | None = None, close_deg: float | None = None,
@@ -153,12 +165,7 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     enabled = parse_losses(losses)
     if wall not in WALL_MODES:
         raise InputError("wall", wall, "fixed or balance")
-    fl = get_fluid(fluid)
-    p_exhaust = exhaust_pressure(fl, p_exhaust)
-    check_pressure(fl, p_supply, "p")
-    if p_supply <= p_exhaust:
-        raise InputError("p", f"{p_supply / 1e5:g}bar", f"above the exhaust pressure {p_exhaust / 1e5:g}bar")
-    sup = supply_state(fl, p_supply, T_supply, superheat)
+    fl, p_exhaust, sup = check_conditions(fluid, p_supply, T_supply, p_exhaust, superheat)
     spec = geometry if isinstance(geometry, MachineSpec) else load_machine(geometry)
     if calibrated:
         spec = spec.for_inlet(inlet)

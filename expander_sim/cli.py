@@ -178,7 +178,9 @@ def _sweep_row(kw: dict, r) -> dict:
 
 def cmd_sweep(a: argparse.Namespace) -> int:
     from .api import sweep
-    from .machine import load_machine
+    from .assemble import check_conditions
+    from .machine import RPM_RANGE, load_machine
+    from .parameter import check_range
     from .progress import Progress
     from .sweep_store import SweepStore, case_key
 
@@ -193,9 +195,17 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     for s in speeds:
         if not s > 0:
             raise InputError("rpm", s, "speeds > 0 rpm")
+        check_range("rpm", s, *RPM_RANGE, unit="rpm")
+    # every point's conditions before any point runs: a bad one would otherwise stop the sweep midway
+    for f in dict.fromkeys(fluids):
+        for p in dict.fromkeys(pressures):
+            check_conditions(f, p, base.get("T_supply"), base.get("p_exhaust"), base.get("superheat"))
     grid = [{**base, "fluid": f, "p_supply": p, "rpm": n} for f in fluids for p in pressures for n in speeds]
     columns = SWEEP_COLUMNS + ["error"]
-    keys = [case_key(kw) for kw in grid]
+    # a row is keyed by its inputs and by the content of the files its machine is read from: a resumed sweep
+    # of an edited machine file runs its points again rather than keep rows of the old machine
+    source = load_machine(a.geometry).source_digest()
+    keys = [case_key({**kw, "machine_sha256": source}) for kw in grid]
     if a.out:
         check_output_path("out", a.out)
     store = SweepStore(a.out, columns) if a.out else None
@@ -246,7 +256,8 @@ def cmd_optimise(a: argparse.Namespace) -> int:
         kw.pop(k, None)
     start = None
     if a.open is not None or a.close is not None:
-        start = (parse_quantity(a.open or "0", "angle", "open"), parse_quantity(a.close or "0", "angle", "close"))
+        start = tuple(None if v is None else parse_quantity(v, "angle", flag)
+                      for v, flag in ((a.open, "open"), (a.close, "close")))  # a missing one: the thesis timing's
     ex = _exhaust_kwargs(a)
     exhaust_start = None
     if ex:

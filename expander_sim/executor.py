@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import re
 import signal
 import sys
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -40,13 +41,29 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+MAX_JOBS_PER_CORE = 32  # more workers than this per core is a typo: a local pool forks them all at once
+
+
 def check_jobs(jobs: int | None, field: str = "jobs") -> int:
     """``None`` -> all cores; otherwise an integer >= 1 (``field`` names the flag in the error)."""
     if jobs is None:
         return available_cores()
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise InputError(field, jobs, "an integer >= 1 (default: all cores)")
+    most = MAX_JOBS_PER_CORE * available_cores()
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= most:
+        raise InputError(field, jobs, f"an integer in [1, {most}] ({MAX_JOBS_PER_CORE} per core; default: all cores)")
     return jobs
+
+
+_SCHEDULER = re.compile(r"^(?:(tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
+
+
+def check_scheduler(address: str) -> str:
+    """A dask scheduler address as ``[tcp://]host:port`` (also tls, ws, wss, ucx), else an InputError: a typo
+    fails here in one line, before any point, instead of inside dask."""
+    m = _SCHEDULER.match(str(address).strip())
+    if not m or not 1 <= int(m.group(3)) <= 65535:
+        raise InputError("scheduler", address, "a dask scheduler address [tcp://]host:port, e.g. tcp://host:8786")
+    return str(address).strip()
 
 
 def add_executor_args(p: argparse.ArgumentParser) -> None:
@@ -113,7 +130,7 @@ class Executor:
     def __init__(self, jobs: int | None = None, scheduler: str | None = None, fluids: Sequence[str] = ()):
         if scheduler is not None and jobs is not None:
             raise InputError("jobs", jobs, "no --jobs with --scheduler (the cluster's workers are the jobs)")
-        self.scheduler = scheduler
+        self.scheduler = None if scheduler is None else check_scheduler(scheduler)
         self.jobs = check_jobs(jobs)
         self._pool: ProcessPoolExecutor | None = None
         self._client = None
@@ -187,7 +204,9 @@ class Executor:
             ctx = _start_context()
             if ctx.get_start_method() == "fork":
                 load_cycle_kernels()  # and loaded once, here: the forked workers start with them
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx, initializer=_worker_init)
+            # a forking pool starts all its workers at once: no more of them than there are points to run
+            self._pool = ProcessPoolExecutor(max_workers=max(1, min(self.jobs, len(args))), mp_context=ctx,
+                                             initializer=_worker_init)
         futs: dict[Future, int] = {self._pool.submit(_call, fn, a): i for i, a in enumerate(args)}
         try:
             pending = set(futs)
@@ -208,7 +227,7 @@ class Executor:
         if self._client is None:
             try:
                 self._client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-            except (OSError, TimeoutError) as e:
+            except (OSError, TimeoutError, ValueError) as e:
                 raise InputError("scheduler", self.scheduler,
                                  f"the address of a running dask scheduler ({e})") from None
         # pure=False: every point is computed, never deduplicated by dask's own task keys

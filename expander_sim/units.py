@@ -1,6 +1,7 @@
 """Parse quantities as people type them (``10bar``, ``150psi``, ``600rpm``, ``180C``, ``4.97cc``) into SI."""
 from __future__ import annotations
 
+import math
 import re
 
 from .errors import InputError
@@ -55,16 +56,29 @@ def parse_quantity(text: str | float | int, kind: str, field: str) -> float:
     return value * factor + offset
 
 
+MAX_RANGE_POINTS = 100_000  # a range beyond this is a typo (a step in the wrong unit), not a study
+
+
 def parse_range(text: str, kind: str, field: str) -> list[float]:
-    """Parse ``100:2000:100`` (start:stop:step, stop included) or ``100,200,300`` into a list."""
+    """Parse ``100:2000:100`` (start:stop:step, stop included) or ``100,200,300`` into a list (at least one
+    value, each finite; at most MAX_RANGE_POINTS)."""
     text = str(text).strip()
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
             raise InputError(field, text, "start:stop:step or a comma-separated list")
         a, b, step = (parse_quantity(p, kind, field) for p in parts)
+        if not all(math.isfinite(v) for v in (a, b, step)):
+            raise InputError(field, text, "finite start, stop and step")
         if step <= 0 or b < a:
             raise InputError(field, text, "start <= stop and step > 0")
         n = int(round((b - a) / step))
+        if n + 1 > MAX_RANGE_POINTS:
+            raise InputError(field, text, f"at most {MAX_RANGE_POINTS} points (this range has {n + 1})")
         return [a + i * step for i in range(n + 1) if a + i * step <= b + 1e-9 * abs(step)]
-    return [parse_quantity(p, kind, field) for p in text.split(",") if p.strip()]
+    items = text.split(",")
+    if not text or any(not p.strip() for p in items):
+        raise InputError(field, text, "a value, start:stop:step or a comma-separated list with no empty item")
+    if len(items) > MAX_RANGE_POINTS:
+        raise InputError(field, text, f"at most {MAX_RANGE_POINTS} points")
+    return [parse_quantity(p, kind, field) for p in items]

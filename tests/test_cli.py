@@ -87,6 +87,23 @@ def test_sweep_writes_csv_rows(capsys, tmp_path):
     (["validate", "--machine", "nonesuch"], "machine"),
     (["validate", "--plots", "/proc/no/such"], "plots"),
     (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--jobs", "0"], "jobs"),
+    # found by a CLI probe (seventeenth session): tracebacks, points run before a later one is refused, flags
+    # silently ignored or clipped
+    (["sweep", "--geometry", "wankel", "--rpm=100:1e999:100"], "rpm"),
+    (["sweep", "--geometry", "wankel", "--rpm=,"], "rpm"),
+    (["sweep", "--geometry", "wankel", "--rpm=300,,400"], "rpm"),
+    (["sweep", "--geometry", "wankel", "--rpm=100:30000:0.001"], "rpm"),
+    (["sweep", "--geometry", "wankel", "--rpm=300,40000"], "rpm"),
+    (["sweep", "--geometry", "wankel", "--fluid", "steam", "--fluid", "bogus", "--rpm=300"], "fluid"),
+    (["sweep", "--geometry", "wankel", "--p", "10bar", "--p", "60bar", "--rpm=300"], "p"),
+    (["sweep", "--geometry", "wankel", "--rpm=300,400", "--jobs", "99999"], "jobs"),
+    (["sweep", "--geometry", "wankel", "--rpm=300,400", "--scheduler", "foo"], "scheduler"),
+    (["sweep", "--geometry", "wankel", "--rpm=300,400", "--scheduler", "http://127.0.0.1:8786"], "scheduler"),
+    (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "400", "--flatness", "nan"], "flatness"),
+    (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "400", "--flatness", "-5"], "flatness"),
+    (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "400", "--open", "500"], "open"),
+    (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "400", "--scheduler", "foo"],
+     "scheduler"),
 ])
 def test_bad_input_one_line_error(args, field, capsys):
     rc, out, err = run_cli(args, capsys)
@@ -139,3 +156,83 @@ def test_validate_json_contract(capsys):
     for r in (r for r in recs if r["quantity"] == "exhaust_quality"):
         m = flow[r["rpm"]]
         assert (r["sim_model_flow"] - r["sim"]) * (m["sim"] - m["measured"]) > 0
+
+
+def _one_line(err: str) -> str:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def test_machine_file_that_is_not_text_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe\x00name = 1")
+    rc, out, err = run_cli(["run", "--geometry", str(bad)], capsys)
+    assert rc == 2 and "UTF-8" in _one_line(err)
+
+
+@pytest.mark.slow  # two steam runs at 10 000 rpm
+def test_a_wall_that_cannot_balance_stops_in_one_line_in_range(capsys):
+    """At 10 000 rpm the friction heat has the wall balance search above the wall model's range (600 K): a
+    solver error naming the range, not a CoolProp traceback from a film above water's critical point."""
+    rc, out, err = run_cli(["run", "--geometry", "wankel", "--p", "10bar", "--rpm", "10000"], capsys)
+    line = _one_line(err)
+    assert rc == 3 and "wall balance" in line and "600.0 K" in line
+
+
+def test_hot_supply_is_not_refused_for_a_wall_guess(capsys):
+    """A supply hotter than the table's saturation range: the wall's latent heat comes from CoolProp's saturation
+    line instead of an error naming a wall temperature the user never gave as the T flag."""
+    from expander_sim.fluids import get_fluid
+    from expander_sim.fluids.transport import latent_heat
+
+    import CoolProp.CoolProp as CP
+
+    water = get_fluid("steam")
+    for T in (575.54, 400.0):  # above the 10 bar table's saturation range, and inside it
+        ref = CP.PropsSI("H", "T", T, "Q", 1, "Water") - CP.PropsSI("H", "T", T, "Q", 0, "Water")
+        assert latent_heat(water, T) == pytest.approx(ref, rel=1e-5)
+
+
+def test_user_valve_file_named_by_path_is_the_valve_it_declares(tmp_path):
+    """A machine listing a path to its own copy of a valve uses it (it declares ``name = "solenoid"``); a listed
+    valve the machine does not use is refused, naming the entry."""
+    from expander_sim.errors import InputError
+    from expander_sim.machine import load_machine
+    from expander_sim.machine.locations import geometries_dir, valves_dir
+
+    text = (valves_dir() / "solenoid.toml").read_text()
+    slow = tmp_path / "slow_solenoid.toml"
+    slow.write_text(text.replace("t_ms = [6.0, 8.0, 9.0]", "t_ms = [16.0, 18.0, 19.0]"))
+    machine = (geometries_dir() / "uniflow.toml").read_text()
+    mine = tmp_path / "mine.toml"
+    mine.write_text(machine.replace('valve_files = ["solenoid", "injector"]',
+                                    'valve_files = ["slow_solenoid.toml", "injector"]'))
+    spec = load_machine(str(mine))
+    assert spec.source_files[1] == slow
+    assert spec.valves["solenoid"]["delay"]["t_ms"] == [16.0, 18.0, 19.0]
+    assert spec.valves["injector"]["reference_valve"] == "solenoid"  # the injector's reference is the user's too
+    other = tmp_path / "other.toml"
+    other.write_text(text.replace('name = "solenoid"', 'name = "gate"'))
+    mine.write_text(machine.replace('valve_files = ["solenoid", "injector"]',
+                                    'valve_files = ["solenoid", "injector", "other.toml"]'))
+    with pytest.raises(InputError, match=r"valve_files\[2\]"):
+        load_machine(str(mine))
+
+
+def test_resumed_sweep_of_an_edited_machine_runs_its_points_again(tmp_path, capsys):
+    from expander_sim.machine.locations import geometries_dir
+
+    mine = tmp_path / "mine.toml"
+    mine.write_text((geometries_dir() / "uniflow.toml").read_text())
+    out = tmp_path / "t.csv"
+    args = ["sweep", "--geometry", str(mine), "--fluid", "nitrogen", "--p", "10bar", "--rpm", "300", "--jobs", "1",
+            "--quiet", "--out", str(out)]
+    assert run_cli(args, capsys)[0] == 0
+    first = list(csv.DictReader(io.StringIO(out.read_text())))
+    mine.write_text(mine.read_text().replace("stroke_mm", "stroke_mm", 1) + "\n# an edit\n")
+    assert run_cli(args, capsys)[0] == 0
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    # the old machine's row is not taken for the new one's: run again, the old row kept as another sweep's
+    assert len(rows) == 2 and rows[0] == first[0] and rows[1]["case_key"] != first[0]["case_key"]
+    assert "machine_sha256=" in rows[1]["case_key"]

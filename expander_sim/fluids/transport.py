@@ -175,21 +175,28 @@ def _saturation_fit(fluid, name: str, degree: int, p_lo: float, p_hi: float) -> 
     return out
 
 
-def liquid_enthalpy(fluid, T: float) -> float:
-    """Saturated liquid enthalpy h_l(T) [J/kg] (film at the wall temperature; compression neglected)."""
+def _saturated_enthalpy(fluid, T: float, x: float) -> float:
+    """Enthalpy of saturated liquid (x = 0) or vapour (x = 1) at temperature T [K], [J/kg]: from the fluid's
+    table, or where T is outside the table's saturation range (a wall hotter than the supply's saturation
+    temperature) from CoolProp's saturation line, cached."""
     try:
         p = float(np.asarray(fluid.p_sat(T)))
-        return float(np.asarray(fluid.state_px(p, 0.0)["h"]))
+        return float(np.asarray(fluid.state_px(p, x)["h"]))
     except Exception:  # noqa: BLE001
-        key = f"h_l:{_coolprop_name(fluid)}:{T:.6f}"
+        key = f"{'h_l' if x == 0.0 else 'h_v'}:{_coolprop_name(fluid)}:{T:.6f}"
         cached = _load_cache().get(key)
         if cached is not None:
             return float(cached["h"])
         import CoolProp.CoolProp as CP  # noqa: PLC0415
 
-        h = float(CP.PropsSI("H", "T", T, "Q", 0.0, _coolprop_name(fluid)))
+        h = float(CP.PropsSI("H", "T", T, "Q", x, _coolprop_name(fluid)))
         _store_cache(key, {"h": h})
         return h
+
+
+def liquid_enthalpy(fluid, T: float) -> float:
+    """Saturated liquid enthalpy h_l(T) [J/kg] (film at the wall temperature; compression neglected)."""
+    return _saturated_enthalpy(fluid, T, 0.0)
 
 
 def latent_heat(fluid, T: float) -> float:
@@ -197,8 +204,7 @@ def latent_heat(fluid, T: float) -> float:
     a wall film (:func:`has_condensation`)."""
     if not has_condensation(fluid):
         return 0.0
-    p = float(np.asarray(fluid.p_sat(T)))
-    return float(np.asarray(fluid.state_px(p, 1.0)["h"])) - liquid_enthalpy(fluid, T)
+    return _saturated_enthalpy(fluid, T, 1.0) - _saturated_enthalpy(fluid, T, 0.0)
 
 
 def saturation_temperature(fluid, p: float) -> float:

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import InputError, SolverError
 from ..parameter import check_range
+from .wall_params import WALL_PARAMS
 
 SIGMA = 5.670374419e-8   # Stefan-Boltzmann constant [W/m2/K4] (CODATA 2018)
 G = 9.80665              # standard gravity [m/s2]
@@ -137,6 +138,12 @@ class WallBalance:
         return self.heat_gas_W + self.heat_friction_W - self.heat_ambient_W
 
 
+# the wall temperatures the search may try [K]: up to the wall model's range (WALL_PARAMS["T_wall"], which --T-wall
+# is checked against), down to 200 K (expanding gas cools a wall below the room; the search starts at room - 40 K)
+WALL_T_MIN_K = 200.0
+WALL_T_MAX_K = WALL_PARAMS["T_wall"].max
+
+
 class NoWallRoot(SolverError):
     """No root of Eq. (1) in the widened search range."""
 
@@ -210,11 +217,15 @@ class SecantRoot:
         cap = min(2.0 * abs(Tb - Ta), 40.0) if Tb != Ta else 40.0
         Tn = Tb + max(min(step, cap), -cap)
         if Tn > self.T_hi or Tn < self.T_lo:
-            if self.widen >= 4:
+            # widened at most four times, and never beyond the wall model's range (a wall hotter than that
+            # would have its film above the fluid's tables, or water's critical point)
+            at_edge = (Tn > self.T_hi and self.T_hi >= WALL_T_MAX_K) or (Tn < self.T_lo and self.T_lo <= WALL_T_MIN_K)
+            if self.widen >= 4 or at_edge:
                 raise NoWallRoot(f"wall balance: no root between {self.T_lo:.1f} and {self.T_hi:.1f} K "
                                   f"(residual {rb:+.2f} W at {Tb:.1f} K)")
             self.widen += 1
-            self.T_lo, self.T_hi = self.T_lo - 50.0 * (Tn < self.T_lo), self.T_hi + 50.0 * (Tn > self.T_hi)
+            self.T_lo = max(self.T_lo - 50.0 * (Tn < self.T_lo), WALL_T_MIN_K)
+            self.T_hi = min(self.T_hi + 50.0 * (Tn > self.T_hi), WALL_T_MAX_K)
         return min(max(Tn, self.T_lo), self.T_hi)
 
 
@@ -438,7 +449,7 @@ def balance_wall(simulate: Callable[[float, Any], Any], friction_torque_of: Call
         return float(-np.sum(res.heat_J)) / t_cycle, T_f * omega, T_f
 
     T_lo = max(T_amb - 40.0, 250.0)
-    T_hi = min(max(T_supply, T_amb) + 40.0, 600.0)
+    T_hi = min(max(T_supply, T_amb) + 40.0, WALL_T_MAX_K)
 
     def ambient(T: float) -> float:
         return float(ambient_loss_W(T, T_amb, outer))

@@ -20,6 +20,10 @@ def read_toml(path: Path, label: str) -> dict:
         raise InputError(label, str(path), "an existing TOML file") from exc
     except tomllib.TOMLDecodeError as exc:
         raise InputError(label, str(path), f"valid TOML ({str(exc).splitlines()[0]})") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(label, str(path), f"a UTF-8 text file (TOML; byte {exc.start} is not UTF-8)") from None
+    except (IsADirectoryError, PermissionError) as exc:
+        raise InputError(label, str(path), f"a readable TOML file ({exc.strerror})") from None
 
 
 def calibration_entry(label: str, name: str, d) -> Parameter:

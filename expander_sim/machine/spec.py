@@ -8,6 +8,7 @@ timings ``valves/timings/<table>.csv``, all under the data root (:func:`expander
 from __future__ import annotations
 
 import copy
+import hashlib
 import math
 import os
 from pathlib import Path
@@ -18,7 +19,7 @@ from ..errors import InputError
 from ..parameter import Parameter, check_range, is_number
 from .builders import BUILDERS
 from .files import FileNumbers, calibration_entry, find_valve_file, load_valve_file, read_toml, valve_label
-from .locations import geometries_dir
+from .locations import geometries_dir, timings_dir
 from .sampled import OperatingPoint, SampledMachine
 from .file_check import check_machine_file
 from .schema import ALL, RPM_RANGE
@@ -42,6 +43,7 @@ class MachineSpec:
         self.inlets = list(data["inlets"])
         self.valves: dict[str, dict] = {}
         self.calibration: dict[str, Parameter] = {}
+        self.source_files: list[Path] = [self.path]  # the files this machine was read from (source_digest)
         self._load_valves()
         for name, d in (data.get("calibration") or {}).items():
             self.calibration[name] = calibration_entry(self.label, name, d)
@@ -51,18 +53,46 @@ class MachineSpec:
 
     # valves referenced by the machine: their calibration parameters become the machine's, prefixed
     def _load_valves(self) -> None:
+        # each listed file under the valve name it declares (``name``; default its file name's stem), so that
+        # a path to a user's own copy of a valve stands for that valve: "my/solenoid_hot.toml" with
+        # name = "solenoid" is this machine's solenoid, and an injector's reference valve too
+        listed = []  # (index, entry, the valve it is)
         for i, n in enumerate(self.data.get("valve_files", [])):
-            if n in self.valves:
-                continue
-            vd = load_valve_file(n, self.path.parent, f"{self.label}: valve_files[{i}]")
-            self.valves[n] = vd
-            ref = vd.get("reference_valve")
+            where = f"{self.label}: valve_files[{i}]"
+            vd = load_valve_file(n, self.path.parent, where)
+            if vd["name"] in self.valves:
+                raise InputError(where, n, f"one file per valve (another entry is already the {vd['name']!r} valve)")
+            self.valves[vd["name"]] = vd
+            listed.append((i, n, vd["name"]))
+            self.source_files.append(find_valve_file(n, self.path.parent))
+        for _i, n, name in listed:
+            ref = self.valves[name].get("reference_valve")
             if ref and ref not in self.valves:
                 self.valves[ref] = load_valve_file(
                     ref, self.path.parent, f"{valve_label(find_valve_file(n, self.path.parent))}: reference_valve")
+                self.source_files.append(find_valve_file(ref, self.path.parent))
+        used = set(self.inlets) | {self.data.get("exhaust_valve")} | {v.get("reference_valve") for v in self.valves.values()}
+        for i, n, name in listed:
+            if name not in used:
+                exhaust = self.data.get("exhaust_valve")
+                raise InputError(f"{self.label}: valve_files[{i}]", n, f"a valve this machine uses: its file names it "
+                                 f"{name!r}, and the machine's inlets are {', '.join(self.inlets)}"
+                                 + (f" with exhaust valve {exhaust}" if exhaust else "")
+                                 + " (a valve file's `name` says which valve it is)")
         for vname, vd in self.valves.items():
             for pname, d in (vd.get("calibration") or {}).items():
                 self.calibration[f"{vname}_{pname}"] = calibration_entry(f"valves/{vname}.toml", pname, d)
+
+    def source_digest(self) -> str:
+        """sha256 of the files the machine was read from (its own, its valves'; the valves' timing tables):
+        a run of it depends on their content, not on their names."""
+        h = hashlib.sha256()
+        files = list(self.source_files) + sorted(timings_dir().glob("*.csv"))
+        for f in files:
+            h.update(f"{Path(f).name}\0".encode())
+            h.update(Path(f).read_bytes() if Path(f).is_file() else b"")  # a file's data; a dict spec has none
+            h.update(b"\0")
+        return h.hexdigest()
 
     def params(self) -> FileNumbers:
         return FileNumbers(self.label, self.data, self.calibration, self.type)

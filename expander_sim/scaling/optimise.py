@@ -175,6 +175,7 @@ class Optimum:
 VARIABLES = ("open_deg", "close_deg", "exhaust_open_deg", "exhaust_close_deg")   # run_case's keywords
 # simulations at most, by number of angles: in 4 the counter-flow's searches met xatol after 91-178
 DEFAULT_EVALUATIONS = {2: 60, 4: 200}
+FLAT_MAX_DEG = 90.0  # the flatness probes: +-this at most around the optimum [crank deg]
 
 
 def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rpm: float,
@@ -195,13 +196,17 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     (module docstring; default one process, here).
     """
     from ..api import run_case_near, run_case_state, sweep
-    from ..executor import check_jobs
+    from ..executor import check_jobs, check_scheduler
 
     if objective not in OBJECTIVES:
         raise InputError("objective", objective, " or ".join(OBJECTIVES))
     if scheduler is not None and jobs == 1:
         jobs = None   # the default of one process says nothing on a cluster, whose workers are the jobs
     check_jobs(jobs)  # before the search, not after it
+    if scheduler is not None:
+        check_scheduler(scheduler)
+    if not (isinstance(flat_deg, (int, float)) and math.isfinite(flat_deg) and 0.0 <= flat_deg <= FLAT_MAX_DEG):
+        raise InputError("flatness", flat_deg, f"a probe step in [0, {FLAT_MAX_DEG:g}] crank deg (0: none)")
     spec = geometry if isinstance(geometry, MachineSpec) else load_machine(geometry)
     base, base_state = run_case_state(geometry=spec, fluid=fluid, p_supply=p_supply, rpm=rpm, inlet=inlet, **case)
     o0, c0 = inlet_timing(base.timing)
@@ -210,7 +215,8 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
                          f"injector); {spec.name}/{base.inlet} has fixed ports or area laws")
     windows = [valve_limits(spec, base.inlet, rpm)]
     x_base = [o0, c0]
-    x_start = list(start) if start is not None else [o0, c0]
+    st = start or (None, None)
+    x_start = [o0 if st[0] is None else float(st[0]), c0 if st[1] is None else float(st[1])]
     eo0, ec0, reading = exhaust_timing(base.timing)
     if exhaust and eo0 is not None:
         windows.append(exhaust_limits(spec, base.timing["exhaust"]["valve"], reading, rpm))
@@ -229,6 +235,13 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
         raise InputError("max_evaluations", max_evaluations, "an integer >= 3")
     lo = np.array([b for w in windows for b in (w.open_lo, w.close_lo)])
     hi = np.array([b for w in windows for b in (w.open_hi, w.close_hi)])
+    if start is not None or exhaust_start is not None:  # a given start inside the search's window, not clipped
+        flags = ("open", "close", "exhaust-open", "exhaust-close")
+        given = list(start or (None, None)) + list(exhaust_start or (None, None))
+        for j, v in enumerate(given[:len(x_start)]):
+            if v is not None and not lo[j] <= float(v) <= hi[j]:
+                raise InputError(flags[j], v, f"a start in [{lo[j]:g}, {hi[j]:g}] crank deg (the search's window "
+                                 f"for {spec.name} at {rpm:g} rpm)")
 
     def feasible(x) -> bool:
         return all(w.feasible(x[2 * i], x[2 * i + 1]) for i, w in enumerate(windows))
