@@ -184,11 +184,18 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     if "leakage" in enabled:
         sm, leak_names = _with_leak_paths(sm, values)
     model_name = heat_model or spec.data.get("losses", {}).get("heat_model") or default_model(sm.info.kind)
+    heat_on = bool(enabled & {"heat", "condensation"})
+    if heat_model is not None:
+        check_model(heat_model, sm.info)  # a bad name is refused whether or not the losses use it
     T_w = None
-    if enabled & {"heat", "condensation"}:
+    if heat_on:
         model_name = check_model(model_name, sm.info)
         T_w = (WALL_PARAMS["T_wall"].check("T-wall", T_wall) if T_wall is not None
                else default_wall_temperature(fl, p_supply, p_exhaust, sup.T))
+    elif T_wall is not None:
+        T_wall = WALL_PARAMS["T_wall"].check("T-wall", T_wall)
+        if "friction" in enabled:
+            T_w = T_wall  # the oil's temperature of the running friction
     hm, hpar = _wall_rows(enabled, model_name, fl, sm, T_w, values)
     ex_ref = fl.state_pT(p_exhaust, sup.T)
     reservoirs = {
@@ -204,11 +211,11 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     friction = {k: values[k] for k in FRICTION_PARAMS if k in values}
     # the wall temperature is solved from the machine's heat balance unless imposed (--T-wall, or
     # wall="fixed") or the machine file gives no outer surface to lose heat through
-    solved = T_w is not None and "wall_balance" in spec.data and (wall == "balance" or (wall is None and T_wall is None))
+    solved = heat_on and "wall_balance" in spec.data and (wall == "balance" or (wall is None and T_wall is None))
     return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=isentropic_exhaust_enthalpy(fl, sup, p_exhaust),
                 mach=mach, supply_paths=supply_paths, exhaust_paths=exhaust_paths, labels=labels, y0=y0,
                 enabled=enabled, leak_names=leak_names, T_wall=T_w,
-                heat_model=None if T_w is None else model_name, friction_params=friction, wall_solved=solved,
+                heat_model=model_name if heat_on else None, friction_params=friction, wall_solved=solved,
                 heat_values=values)
 
 

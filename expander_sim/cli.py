@@ -206,6 +206,12 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     # of an edited machine file runs its points again rather than keep rows of the old machine
     source = load_machine(a.geometry).source_digest()
     keys = [case_key({**kw, "machine_sha256": source}) for kw in grid]
+    # a point named twice (10bar and 1MPa, or 300,300) is one point: run and written once
+    first = {k: i for i, k in reversed(list(enumerate(keys)))}
+    grid = [kw for i, kw in enumerate(grid) if first[keys[i]] == i]
+    keys = list(dict.fromkeys(keys))
+    if a.out is not None and not str(a.out).strip():
+        raise InputError("out", a.out, "a file path (leave --out out to print the table)")
     if a.out:
         check_output_path("out", a.out)
     store = SweepStore(a.out, columns) if a.out else None
@@ -300,6 +306,18 @@ def cmd_scale(a: argparse.Namespace) -> int:
 
     spec = load_machine(a.geometry)
     sizes = _parse_sizes(a.sizes)
+    if a.write_only and not a.write_machine:
+        raise InputError("write-only", True, "--write-machine PATH beside it (it writes the scaled machine files "
+                         "and runs nothing)")
+    # every flag checked before anything is written or run
+    base = _case_kwargs(a)
+    base.pop("geometry")
+    fluids = a.fluid or ["steam"]
+    pressures = [parse_quantity(p, "pressure", "p") for p in (a.p or ["10bar"])]
+    speeds = parse_range(a.rpm, "speed", "rpm") if a.rpm is not None else list(spec.tested_rpm(a.inlet))
+    for s in speeds:
+        if not s > 0:
+            raise InputError("rpm", s, "speeds > 0 rpm")
     if a.out:
         check_output_path("out", a.out)  # before the study runs, so no finished point is lost
     if a.plots:
@@ -309,22 +327,18 @@ def cmd_scale(a: argparse.Namespace) -> int:
 
         V0 = displacement_of(spec)
         target = Path(a.write_machine)
+        one_file = len(sizes) == 1 and target.suffix == ".toml"
+        if one_file:
+            check_output_path("write-machine", a.write_machine)
+        else:
+            check_output_path("write-machine", a.write_machine, directory=True)
         for V in sizes:
             sc = scale_data(spec, scale_factor(V, V0), friction=a.friction_rule)
-            out = target if (len(sizes) == 1 and target.suffix == ".toml") else target / f"{sc.data['name']}.toml"
-            out.parent.mkdir(parents=True, exist_ok=True)
+            out = target if one_file else target / f"{sc.data['name']}.toml"
             write_machine(sc.data, out, f"{spec.name} scaled to {V * 1e6:g} cc by expsim scale (docs/SCALING.md)")
             sys.stderr.write(f"expsim: wrote {out}\n")
         if a.write_only:
             return 0
-    base = _case_kwargs(a)
-    base.pop("geometry")
-    fluids = a.fluid or ["steam"]
-    pressures = [parse_quantity(p, "pressure", "p") for p in (a.p or ["10bar"])]
-    speeds = parse_range(a.rpm, "speed", "rpm") if a.rpm is not None else list(spec.tested_rpm(a.inlet))
-    for s in speeds:
-        if not s > 0:
-            raise InputError("rpm", s, "speeds > 0 rpm")
     tasks = study.plan(spec, sizes, fluids, pressures, speeds, rule=a.rule, objective=a.objective,
                        optimise=a.optimise, case=base, max_evaluations=a.max_evaluations,
                        friction_rule=a.friction_rule)

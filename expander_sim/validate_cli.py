@@ -131,6 +131,8 @@ def cmd_validate(a: argparse.Namespace) -> int:
         raise InputError("fit-fluid", a.fit_fluid, "a fluid of a --cross run (it has no meaning without --cross)")
     if a.checkpoint is not None:
         raise InputError("checkpoint", a.checkpoint, "a file of a --cross run (it has no meaning without --cross)")
+    if a.in_sample:
+        raise InputError("in-sample", True, "a --cross run (it has no meaning without --cross)")
     if a.plots:
         check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
     check_machines(a.machine)
@@ -337,6 +339,10 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
     if a.max_evals is not None and a.max_evals < 1:
         raise InputError("max-evals", a.max_evals, "an integer >= 1")
     if a.joint:
+        for flag, v in (("geometry", a.geometry), ("inlet", a.inlet)):
+            if v is not None:  # the joint plan says which pairs it fits: a pair named here would be ignored
+                raise InputError(flag, v, "no machine or inlet with --joint (validation_data/joint_fit.toml names "
+                                 "its pairs)")
         return cmd_calibrate_joint(a)
     if a.geometry is None:
         raise InputError("geometry", "missing", "uniflow, counterflow or wankel (or --joint)")

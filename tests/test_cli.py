@@ -104,6 +104,13 @@ def test_sweep_writes_csv_rows(capsys, tmp_path):
     (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "400", "--open", "500"], "open"),
     (["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "400", "--scheduler", "foo"],
      "scheduler"),
+    (["run", "--geometry", "uniflow", "--losses", "leakage", "--heat-model", "bogus"], "heat-model"),
+    (["validate", "--in-sample"], "in-sample"),
+    (["calibrate", "--joint", "--geometry", "wankel"], "geometry"),
+    (["scale", "--geometry", "uniflow", "--sizes", "0.1l", "--write-only"], "write-only"),
+    (["scale", "--geometry", "uniflow", "--sizes", "0.1l", "--p", "10", "--write-machine", "x.toml", "--write-only"],
+     "p"),
+    (["sweep", "--geometry", "uniflow", "--out", ""], "out"),
 ])
 def test_bad_input_one_line_error(args, field, capsys):
     rc, out, err = run_cli(args, capsys)
@@ -236,3 +243,25 @@ def test_resumed_sweep_of_an_edited_machine_runs_its_points_again(tmp_path, caps
     # the old machine's row is not taken for the new one's: run again, the old row kept as another sweep's
     assert len(rows) == 2 and rows[0] == first[0] and rows[1]["case_key"] != first[0]["case_key"]
     assert "machine_sha256=" in rows[1]["case_key"]
+
+
+def test_friction_alone_runs_at_the_given_wall_temperature(capsys):
+    """Without heat, --T-wall is the oil's temperature of the running friction (it was dropped: T_wall_K null)."""
+    out = {}
+    for t in ("20C", "120C"):
+        rc, o, err = run_cli(["run", "--geometry", "uniflow", "--fluid", "nitrogen", "--p", "10bar", "--rpm", "300",
+                              "--losses", "friction", "--T-wall", t, "--json"], capsys)
+        assert rc == 0, err
+        out[t] = json.loads(o)
+    assert out["20C"]["T_wall_K"] == pytest.approx(293.15) and out["120C"]["T_wall_K"] == pytest.approx(393.15)
+    # thinner oil on the hotter wall: less running friction
+    assert out["120C"]["torque_friction_Nm"] < out["20C"]["torque_friction_Nm"]
+
+
+def test_sweep_runs_a_repeated_point_once(tmp_path, capsys):
+    out = tmp_path / "d.csv"
+    rc, _o, err = run_cli(["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--p", "10bar", "--p", "1MPa",
+                           "--rpm", "300,300", "--jobs", "1", "--quiet", "--out", str(out)], capsys)
+    assert rc == 0, err
+    assert len(out.read_text().splitlines()) == 2
+

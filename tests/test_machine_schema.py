@@ -188,6 +188,12 @@ USER_BREAKS = [
     ("key of another law", _set("paths.0.area.ramp_deg", 5.0), "paths[0].area.ramp_deg",
      "a key of a cosine_window area law"),
     ("no paths", _set("paths", []), "paths", "at least one [[paths]] table"),
+    # seventeenth session (a CLI probe): machines the fluid cannot pass through, windows that name none
+    ("no path from the supply", _set("paths.0.a", "exhaust"), "paths", "no open path to the supply"),
+    ("window equal modulo the cycle", _set("paths.0.area.close_deg", 360.0), "paths[0].area.close_deg",
+     "less than one cycle (360 deg) from open_deg"),
+    ("window of several cycles", _set("paths.0.area.close_deg", 9000.0), "paths[0].area.close_deg",
+     "less than one cycle (360 deg) from open_deg"),
 ]
 
 
@@ -396,3 +402,16 @@ def test_random_broken_valve_files_fail_with_one_line_or_load(tmp_path_factory, 
         _load_valve(tmp_path_factory.mktemp("v"), name, d)
     except InputError as e:
         assert "\n" not in str(e) and e.field.startswith(f"{name}.toml: "), (what, str(e))
+
+
+@pytest.mark.parametrize("name,key,value,fragment", [
+    ("uniflow", "exhaust_port_width_mm", 900.0, "< the bore's circumference"),
+    ("wankel", "rotor_width_mm", 2.0, "<= the rotor width 2 mm"),
+])
+def test_port_wider_than_its_housing_is_refused(tmp_path, name, key, value, fragment):
+    """A port cut wider than the surface it is cut in (the liner's circumference, the rotor's width)."""
+    d = copy.deepcopy(_data(name))
+    d["geometry"][key] = {**d["geometry"][key], "value": value} if isinstance(d["geometry"][key], dict) else value
+    with pytest.raises(InputError) as e:
+        _load(tmp_path, name, d)
+    assert "\n" not in str(e.value) and fragment in str(e.value), str(e.value)

@@ -97,7 +97,17 @@ def _loss_free_case(case_kw: dict):
     from ..assemble import assemble
 
     names = inspect.signature(assemble).parameters
-    return assemble(**{k: v for k, v in case_kw.items() if k in names and k != "losses"}, losses="none")
+    return assemble(**_without_losses(case_kw, names), losses="none")
+
+
+# the keywords of a wall that a loss-free run has none of (assemble refuses them without heat or friction)
+_WALL_KEYS = ("losses", "T_wall", "heat_model", "wall")
+
+
+def _without_losses(case_kw: dict, names=None) -> dict:
+    """``case_kw`` for a loss-free run: without the losses and the wall's keywords (and, given ``names``,
+    only those)."""
+    return {k: v for k, v in case_kw.items() if k not in _WALL_KEYS and (names is None or k in names)}
 
 
 def supply_path_chambers(case_kw: dict) -> list[tuple[int, int]]:
@@ -114,7 +124,7 @@ def loss_breakdown(case_kw: dict, r0: dict) -> dict:
 
     kw = {k: v for k, v in case_kw.items() if k not in ("losses", "traces")}
     r1 = run_case(losses="heat,condensation,friction", **kw).to_dict()
-    r2 = run_case(losses="none", traces=True, **kw).to_dict()
+    r2 = run_case(losses="none", traces=True, **_without_losses(kw)).to_dict()
     ps0 = isentropic_power(r0)
     eta_b0 = r0["power_brake_W"] / ps0 if ps0 > 0 else math.nan
     eta_i0, eta_i1, eta_i2 = _eta_i(r0), _eta_i(r1), _eta_i(r2)

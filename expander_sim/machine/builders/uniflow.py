@@ -25,6 +25,9 @@ class Uniflow(Builder):
         if h >= g["stroke"]:
             raise InputError(f"{spec.label}: geometry.exhaust_port_height_mm", h / MM,
                              f"< stroke {g['stroke'] / MM:g} mm")
+        if w >= math.pi * g["bore"]:  # the ports are cut in the liner's circumference
+            raise InputError(f"{spec.label}: geometry.exhaust_port_width_mm", w / MM,
+                             f"< the bore's circumference {math.pi * g['bore'] / MM:.4g} mm (total width of the ports)")
         Cd_ex = P.num("geometry", "Cd_exhaust_port")
         V, dV, A = piston_arrays(g, theta)
         CA_ex = Cd_ex * ports.wall_port_area(theta, g["stroke"], g["rod"], h, w)

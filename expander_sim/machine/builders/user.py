@@ -83,6 +83,13 @@ def _user_area(d, where, theta, cyc):
         o = _unum(d, "open_deg", where, keys) * D2R
         c = _unum(d, "close_deg", where, keys) * D2R
         note = {"open_deg": o / D2R, "close_deg": c / D2R}
+        # a close angle below the open one wraps across the cycle's start (350 -> 60: 70 deg); angles equal modulo
+        # the cycle, or a cycle or more apart, name no window (they were read as always open, or shut)
+        if not (abs(c - o) < cyc and math.remainder(c - o, cyc) != 0.0):
+            raise InputError(f"{where}.close_deg", d["close_deg"],
+                             f"an angle less than one cycle ({cyc / D2R:g} deg) from open_deg ({d['open_deg']:g}) and "
+                             "not equal to it (below it, the window wraps across the cycle's start); an always open "
+                             "path is type = \"constant\"")
         if t == "cosine_window":
             k = _unum(d, "k", where, keys)
             return ports.cosine_window(theta, o, c, A_max, k, d.get("phase", keys["phase"].default), period=cyc), note
@@ -133,6 +140,10 @@ class User(Builder):
             paths.append(FlowPathSample(name, pd["a"], pd["b"], Cd * Ag))
             if tinfo:
                 timing[name] = {**tinfo, "source": f"{spec.label} (user-defined area law)"}
+        for end in ("supply", "exhaust"):  # a machine the fluid cannot pass through has no cyclic state
+            if not any(end in (pth.a, pth.b) and float(np.max(pth.CA)) > 0.0 for pth in paths):
+                raise InputError(f"{spec.label}: paths", f"no open path to the {end}",
+                                 f"at least one path with a = or b = \"{end}\" and an area > 0 somewhere in the cycle")
         extra = spec.data.get("info", {})  # a table (checked on load)
         dims = {key.replace("_mm", "_m"): spec.params().num("info", key) * MM
                 for key in ("bore_mm", "stroke_mm") if key in extra}

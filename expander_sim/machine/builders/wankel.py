@@ -36,6 +36,9 @@ def wankel_geometry(spec) -> dict:
          "ex_close": P.num("geometry", "exhaust_close_rotor_deg_after_tdc") * D2R,
          "ex_ramp": P.num("geometry", "exhaust_ramp_rotor_deg") * D2R,
          "flank_measured": P.num("geometry", "rotor_flank_measured_mm") * MM}
+    if g["port_w"] > B:  # the inlet port is cut in the trochoid housing's running surface, across the rotor's width
+        raise InputError(f"{spec.label}: geometry.inlet_port_width_mm", g["port_w"] / MM,
+                         f"<= the rotor width {B / MM:g} mm")
     if g["ex_close"] <= g["ex_open"]:
         raise InputError(f"{spec.label}: geometry.exhaust_close_rotor_deg_after_tdc", g["ex_close"] / D2R,
                          f"> exhaust_open_rotor_deg_after_tdc = {g['ex_open'] / D2R:g}")
