@@ -185,18 +185,25 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
         sm, leak_names = _with_leak_paths(sm, values)
     model_name = heat_model or spec.data.get("losses", {}).get("heat_model") or default_model(sm.info.kind)
     heat_on = bool(enabled & {"heat", "condensation"})
+    # a model named by the machine file is reported under its key, not as the --heat-model flag
+    model_field = "heat-model" if heat_model is not None else f"{spec.label}: losses.heat_model"
     if heat_model is not None:
         check_model(heat_model, sm.info)  # a bad name is refused whether or not the losses use it
     T_w = None
     if heat_on:
-        model_name = check_model(model_name, sm.info)
+        model_name = check_model(model_name, sm.info, model_field)
         T_w = (WALL_PARAMS["T_wall"].check("T-wall", T_wall) if T_wall is not None
                else default_wall_temperature(fl, p_supply, p_exhaust, sup.T))
     elif T_wall is not None:
         T_wall = WALL_PARAMS["T_wall"].check("T-wall", T_wall)
         if "friction" in enabled:
             T_w = T_wall  # the oil's temperature of the running friction
-    hm, hpar = _wall_rows(enabled, model_name, fl, sm, T_w, values)
+    try:
+        hm, hpar = _wall_rows(enabled, model_name, fl, sm, T_w, values)
+    except InputError as e:
+        if e.field != "heat-model":
+            raise
+        raise InputError(model_field, e.value, e.allowed) from None
     ex_ref = fl.state_pT(p_exhaust, sup.T)
     reservoirs = {
         "supply": {"p": p_supply, "h": sup.h, "s": sup.s},

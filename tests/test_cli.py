@@ -111,6 +111,7 @@ def test_sweep_writes_csv_rows(capsys, tmp_path):
     (["scale", "--geometry", "uniflow", "--sizes", "0.1l", "--p", "10", "--write-machine", "x.toml", "--write-only"],
      "p"),
     (["sweep", "--geometry", "uniflow", "--out", ""], "out"),
+    (["scale", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "20000", "--sizes", "0.1cc"], "rpm"),
 ])
 def test_bad_input_one_line_error(args, field, capsys):
     rc, out, err = run_cli(args, capsys)

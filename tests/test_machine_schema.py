@@ -415,3 +415,21 @@ def test_port_wider_than_its_housing_is_refused(tmp_path, name, key, value, frag
     with pytest.raises(InputError) as e:
         _load(tmp_path, name, d)
     assert "\n" not in str(e.value) and fragment in str(e.value), str(e.value)
+
+
+def test_messages_name_the_file_key_or_the_flag_the_user_gave(tmp_path):
+    """A heat model the machine file names is reported under its key, not as the --heat-model flag; a cycle too
+    short for the grid under cycle_deg, not as the grid size nobody chose."""
+    from expander_sim.api import run_case
+
+    d = copy.deepcopy(_data("uniflow"))
+    d.setdefault("losses", {})["heat_model"] = "wankel"
+    (tmp_path / "uniflow.toml").write_text(dump(d))
+    with pytest.raises(InputError) as e:
+        run_case(geometry=str(tmp_path / "uniflow.toml"), fluid="nitrogen", p_supply=10e5, rpm=300.0)
+    assert e.value.field == "uniflow.toml: losses.heat_model", str(e.value)
+    d = copy.deepcopy(_data("pdsim_piston"))
+    d["cycle_deg"] = 0.5
+    with pytest.raises(InputError) as e:
+        _load(tmp_path, "pdsim_piston", d)
+    assert e.value.field == "pdsim_piston.toml: cycle_deg", str(e.value)

@@ -90,8 +90,16 @@ def default_model(kind: MachineKind) -> str:
     return {MachineKind.WANKEL: "wankel", MachineKind.USER: "adair"}.get(kind, "woschni")
 
 
-def check_model(model_name: object, info: MachineInfo) -> str:
-    """The normalised model name, or an InputError (flag ``heat-model``) naming what the machine lacks."""
+def check_model(model_name: object, info: MachineInfo, field: str = "heat-model") -> str:
+    """The normalised model name, or an InputError naming ``field`` (the flag, or the machine file's
+    ``losses.heat_model`` key the name came from) and what the machine lacks."""
+    try:
+        return _check_model(model_name, info)
+    except InputError as e:
+        raise InputError(field, e.value, e.allowed) from None
+
+
+def _check_model(model_name: object, info: MachineInfo) -> str:
     name = model_name.strip().lower() if isinstance(model_name, str) else model_name
     if name not in W.MODEL_NUMBERS:
         raise InputError("heat-model", model_name, "one of " + ", ".join(W.MODEL_NUMBERS))
@@ -198,8 +206,15 @@ def pack_machine_wall(model_name: str, fluid, sm, T_wall: float, multiplier: flo
     pars = np.zeros((n, W.N_PAR))
     for i in range(n):
         Vi = np.asarray(sm.V[i])
-        m, row = pack_wall_params(model_name, fluid, sm.info, T_wall, multiplier,
-                                  V_min=float(Vi.min()), V_swept=float(Vi.max() - Vi.min()), **kw)
+        try:
+            m, row = pack_wall_params(model_name, fluid, sm.info, T_wall, multiplier,
+                                      V_min=float(Vi.min()), V_swept=float(Vi.max() - Vi.min()), **kw)
+        except InputError as e:
+            if e.field != "heat-model" or n == 1:
+                raise
+            # which chamber the model cannot be fed for (a fixed-volume plenum beside a moving chamber, say)
+            label = sm.chamber_names[i] if len(sm.chamber_names) == n else f"chamber {i + 1}"
+            raise InputError(e.field, e.value, f"{e.allowed}, for every chamber (not so {label})") from None
         models[i] = m
         pars[i] = row
     return models, pars

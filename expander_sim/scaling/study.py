@@ -8,7 +8,7 @@ import math
 from typing import Callable
 
 from ..errors import InputError, SolverError
-from ..machine import MachineSpec
+from ..machine import RPM_RANGE, MachineSpec
 from .breakdown import LOSS_KEYS, loss_breakdown
 from .optimise import VARIABLES, brake_efficiency, exhaust_timing, inlet_timing, optimise_timing
 from .similarity import DEFAULT_FRICTION_RULE, displacement_of, piston_speed_rpm, scale_data, scale_factor
@@ -43,11 +43,19 @@ def plan(spec: MachineSpec, sizes: list[float], fluids: list[str], pressures: li
     tasks = []
     for V in sizes:
         lam = scale_factor(V, V0)
-        data = scale_data(spec, lam, friction=friction_rule).data
+        try:
+            data = scale_data(spec, lam, friction=friction_rule).data
+        except InputError as e:  # the scaled file's own key is a consequence: the size is what was asked
+            raise InputError("sizes", f"{V * 1e6:g}cc", f"a size whose scaled {spec.name} is a valid machine "
+                             f"({e})") from None
         for fl in fluids:
             for p in pressures:
                 for n in speeds:
                     rpm = piston_speed_rpm(n, lam) if rule == "piston-speed" else float(n)
+                    if not RPM_RANGE[0] <= rpm <= RPM_RANGE[1]:
+                        raise InputError("rpm", f"{n:g}rpm", f"a speed whose equal-piston-speed speed at "
+                                         f"{V * 1e6:g} cc ({rpm:.6g} rpm, --rule piston-speed) is in "
+                                         f"[{RPM_RANGE[0]:g}, {RPM_RANGE[1]:g}] rpm")
                     tasks.append({"data": data, "path": str(spec.path), "lam": lam, "rpm_base": float(n),
                                   "case": {**(case or {}), "fluid": fl, "p_supply": float(p), "rpm": rpm},
                                   "objective": objective, "optimise": optimise,

@@ -189,7 +189,10 @@ class Builder:
     def check(cls, spec) -> None:
         for inlet in spec.inlets:
             op = OperatingPoint(rpm=300.0, p_supply=10e5, p_exhaust=1.2e5, inlet=inlet, fluid_name="Nitrogen")
-            spec.sample(op, n_grid=int(round(cls.cycle_deg(spec) / 2.0)))
+            cyc_deg = cls.cycle_deg(spec)
+            if cyc_deg < 32.0:  # the load check's coarse grid (2 deg) needs 16 points; so does a run's (0.25 deg)
+                raise InputError(f"{spec.label}: cycle_deg", cyc_deg, ">= 32 deg (a machine cycle in shaft degrees)")
+            spec.sample(op, n_grid=int(round(cyc_deg / 2.0)))
 
 
 
