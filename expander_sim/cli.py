@@ -441,12 +441,28 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _empty_value(ap: argparse.ArgumentParser, a: argparse.Namespace) -> tuple[str, object] | None:
+    """(flag, value) of an option argparse gave an empty list where one value was due: ``--p=--`` (its
+    '--' is taken for the end of the options), which would otherwise pass for "not given" or a list."""
+    parsers = [ap] + [p for act in ap._actions if isinstance(act, argparse._SubParsersAction)
+                      for name, p in act.choices.items() if name == getattr(a, "command", None)]
+    for p in parsers:
+        for act in p._actions:
+            if act.option_strings and act.nargs is None and getattr(a, act.dest, None) == []:
+                return act.option_strings[0], "--"
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     a = ap.parse_args(argv)
     if not getattr(a, "command", None):
         ap.print_help()
         return 0
+    empty = _empty_value(ap, a)
+    if empty is not None:
+        sys.stderr.write(f"expsim: error: {InputError(empty[0].lstrip('-'), empty[1], 'a value')}\n")
+        return 2
     if a.command == "run" and not hasattr(a, "traces"):
         a.traces = False
     if getattr(a, "traces", False):

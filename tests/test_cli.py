@@ -112,6 +112,10 @@ def test_sweep_writes_csv_rows(capsys, tmp_path):
      "p"),
     (["sweep", "--geometry", "uniflow", "--out", ""], "out"),
     (["scale", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "20000", "--sizes", "0.1cc"], "rpm"),
+    # argparse reads "--flag=--" as an empty list: it passed for "not given" (no losses; the table on stdout)
+    (["run", "--losses=--"], "losses"),
+    (["run", "--heat-model=--"], "heat-model"),
+    (["sweep", "--out=--"], "out"),
 ])
 def test_bad_input_one_line_error(args, field, capsys):
     rc, out, err = run_cli(args, capsys)

@@ -101,7 +101,7 @@ def check_model(model_name: object, info: MachineInfo, field: str = "heat-model"
 
 def _check_model(model_name: object, info: MachineInfo) -> str:
     name = model_name.strip().lower() if isinstance(model_name, str) else model_name
-    if name not in W.MODEL_NUMBERS:
+    if not isinstance(name, str) or name not in W.MODEL_NUMBERS:
         raise InputError("heat-model", model_name, "one of " + ", ".join(W.MODEL_NUMBERS))
     fits = PISTON_MODELS if info.kind is not MachineKind.WANKEL else ("wankel",)
     if info.kind is MachineKind.USER:
