@@ -17,8 +17,9 @@ from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, wi
 from .errors import InputError, SolverError
 from .fluids.transport import latent_heat
 from .losses.friction import friction_torque, motored_torque
-from .losses.wall_balance import balance_wall
+from .losses.wall_balance import T_AMBIENT_RANGE_K, balance_wall
 from .machine import MachineSpec, load_machine
+from .parameter import check_range, is_number
 from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
 from .solver.first_run import start_background_compile
@@ -111,6 +112,21 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
     """:func:`run_case` (same keywords) and its :class:`RunState`, to start nearby cases from. A case the
     same as ``start``'s (:func:`case_digest`) is that run: its Result, not solved again."""
     t0 = time.perf_counter()
+    if settings is not None and not isinstance(settings, SolverSettings):
+        raise InputError("settings", type(settings).__name__, "a SolverSettings")
+    if T_ambient is not None:  # the room the wall balance loses heat to
+        T_ambient = check_range("T_ambient", T_ambient, T_AMBIENT_RANGE_K[0], T_AMBIENT_RANGE_K[1], unit="K")
+    params = case_kw.get("params")
+    if params is not None and not (isinstance(params, dict) and all(isinstance(k, str) for k in params)):
+        raise InputError("params", params, "a dict of calibration parameter names to values")
+    if not isinstance(case_kw.get("calibrated", True), bool):
+        raise InputError("calibrated", case_kw["calibrated"], "True or False")
+    for k, flag in _NUMBERS.items():  # a numpy scalar as a float: float32 arithmetic would reach the arrays
+        v = case_kw.get(k)
+        if isinstance(v, (str, bool)):  # "300" or True taken for a number would be a silent guess
+            raise InputError(flag, v, "a number in SI units (Pa, K, rpm, deg; the command line takes 10bar, 180C)")
+        if is_number(v):
+            case_kw[k] = float(v)
     start_background_compile()  # a first run after install: the cycle kernels compile meanwhile
     case = assemble(**case_kw)
     options = (traces, settings or SolverSettings(), T_ambient)
@@ -225,6 +241,11 @@ def _with_loaded_machines(kws: list[dict]) -> list[dict]:
         out.append(kw)
     return out
 
+
+#: run_case's number keywords (taken as Python floats) and the flags their errors name, as assemble's do
+_NUMBERS = {"p_supply": "p", "rpm": "rpm", "T_supply": "T", "p_exhaust": "p-exhaust", "T_wall": "T-wall",
+            "open_deg": "open", "close_deg": "close", "superheat": "superheat", "exhaust_open_deg": "exhaust-open",
+            "exhaust_close_deg": "exhaust-close"}
 
 #: run_case keywords that are not assemble's
 _RUN_ONLY = ("traces", "settings", "progress", "T_ambient", "start")

@@ -143,7 +143,7 @@ def _wall_rows(enabled: frozenset[str], model_name: str, fl: Fluid, sm: SampledM
 
 
 def check_conditions(fluid: str, p_supply: float, T_supply: float | None = None, p_exhaust: float | None = None,
-                     superheat: float | None = None):
+                     superheat: float | None = None) -> tuple[Fluid, float, SupplyState]:
     """The fluid, the exhaust pressure [Pa] and the supply state of an operating point, each checked (an
     InputError naming the flag): what a sweep checks for all its points before it runs any."""
     fl = get_fluid(fluid)

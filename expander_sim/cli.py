@@ -5,6 +5,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import sys
 from typing import Sequence
 
@@ -24,6 +25,12 @@ SWEEP_COLUMNS = [
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        # a value that starts with a minus and a digit is a value ("--T -10C", "--open -20deg"), not an option:
+        # argparse's own test takes only bare numbers such as -10 for negative values
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
     def error(self, message: str) -> None:  # one line, no usage dump
         self.exit(2, f"expsim: error: {message}\n")
 
@@ -196,6 +203,12 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         if not s > 0:
             raise InputError("rpm", s, "speeds > 0 rpm")
         check_range("rpm", s, *RPM_RANGE, unit="rpm")
+    from .executor import check_jobs, check_scheduler
+
+    if a.scheduler is not None:  # before the table's header goes out
+        check_scheduler(a.scheduler)
+    else:
+        check_jobs(a.jobs)
     # every point's conditions before any point runs: a bad one would otherwise stop the sweep midway
     for f in dict.fromkeys(fluids):
         for p in dict.fromkeys(pressures):

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Callable
+
+from .errors import InputError
 
 
 def fsync_dir(path: Path) -> None:
@@ -27,19 +30,31 @@ def fsync_dir(path: Path) -> None:
 
 
 class AppendLog:
-    """A text file opened for durable appends; ``text`` is what it held when opened (whole lines only)."""
+    """A text file opened for durable appends; ``text`` is what it held when opened (whole lines only).
 
-    def __init__(self, path: str | os.PathLike):
+    ``ours(whole, cut)`` is asked first, with the file's whole lines and its cut last line (or ""): it raises an
+    InputError for a file this log's writer did not write. Only then is a cut line dropped, so that a file of
+    someone else's (notes without a final newline, say) is refused as it is, never shortened. ``field`` names
+    the flag that gave the path, for the errors."""
+
+    def __init__(self, path: str | os.PathLike, ours: Callable[[str, str], None] = lambda whole, cut: None,
+                 field: str = "file"):
         self.path = Path(path)
-        text = self.path.read_text() if self.path.exists() else ""
-        if text and not text.endswith("\n"):
+        try:
+            text = self.path.read_text() if self.path.exists() else ""
+        except UnicodeDecodeError as e:
+            raise InputError(field, str(path), f"a new file or a text file written by expsim (byte {e.start} is not "
+                             "UTF-8)") from None
+        cut = text[text.rfind("\n") + 1:]
+        whole = text[: len(text) - len(cut)]
+        ours(whole, cut)
+        if cut:
             # a line cut by a crash mid-write: drop it (its work is simply done again)
-            text = text[: text.rfind("\n") + 1]
             with open(self.path, "r+") as f:
-                f.truncate(len(text.encode()))
+                f.truncate(len(whole.encode()))
                 f.flush()
                 os.fsync(f.fileno())
-        self.text = text
+        self.text = whole
         self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
 
     def write(self, text: str) -> None:

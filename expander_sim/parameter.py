@@ -7,14 +7,16 @@ the field as the user typed it (a flag, or ``file: section.key``).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, replace
 
 from .errors import InputError
 
 
 def is_number(v: object) -> bool:
-    """A finite int or float that is not a bool."""
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite real number (int, float, or a numpy scalar of either) that is not a bool."""
+    return (isinstance(v, numbers.Real) and not isinstance(v, bool) and type(v).__name__ != "bool_"
+            and math.isfinite(v))
 
 
 def _fmt(v: float) -> str:

@@ -120,6 +120,10 @@ def exhaust_state(fl, p: float, h: float) -> tuple[float | None, str]:
         return None, "single-phase"
     if h > hv:
         return None, "superheated"
+    if h < hl:
+        # below the liquid line: no mixture has it; the cycle-mean of a net flow small against the flows that
+        # go out and come back (near-zero pressure drop) is not an exhaust state
+        return None, "none"
     return (h - hl) / (hv - hl), "wet"
 
 
@@ -182,6 +186,11 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
     m_in = res.m_in_kg
     h_out, note = exhaust_enthalpy(res)
     x_out, ex_phase = exhaust_state(case.fluid, op.p_exhaust, h_out) if h_out is not None else (None, "reversed")
+    if ex_phase == "none":
+        note = (f"the net exhaust flow's mean enthalpy ({h_out / 1e3:.4g} kJ/kg) is below the saturated liquid's at "
+                f"{op.p_exhaust / 1e5:.4g} bar: the net flow ({res.m_out_kg:.3g} kg per cycle) is too small against "
+                "the flows out and back for a mean exhaust state")
+        h_out = None
     dh_s = case.dh_s
     disp = float(sm.displacement_m3)
     return Result(

@@ -50,17 +50,18 @@ class SweepStore:
 
     def _open(self) -> None:
         header = ",".join(self.columns) + "\n"
-        self._log = AppendLog(self.path)
-        text = self._log.text
-        if text:
-            lines = text.splitlines(keepends=True)
-            if lines[0] != header:
-                self._log.close()
+
+        def ours(whole: str, cut: str) -> None:  # this sweep's header first, or (a crash mid-header) a piece of it
+            if (whole and not whole.startswith(header)) or (not whole and cut and not header.startswith(cut)):
                 raise InputError("out", str(self.path), "a new file or a table written by this `expsim sweep` "
                                  f"(columns {','.join(self.columns)})")
+
+        self._log = AppendLog(self.path, ours, "out")
+        text = self._log.text
+        if text:
             for row in csv.DictReader(io.StringIO(text)):
                 key = row.get(KEY_COLUMN)
-                if key and key not in self.rows:
+                if key and key != KEY_COLUMN and key not in self.rows:  # a header line repeated is not a row
                     self.rows[key] = row
         else:
             self._log.write(header)

@@ -103,3 +103,39 @@ def test_a_case_differing_only_in_friction_at_a_fixed_wall_takes_its_starts_cycl
     ran.clear()
     run_case_state(start=s0, params={"T_ref_Nm": 0.4}, progress=lambda c, f: ran.append(c), **steam)
     assert ran  # the wall balance sees the friction heat
+
+
+def test_api_arguments_are_checked_in_one_line():
+    """A second CLI/API probe (seventeenth session): these raised TypeError, ZeroDivisionError or ValueError
+    deep inside, or were taken silently (calibrated="no" is truthy, "300" for a temperature)."""
+    import numpy as np
+
+    from expander_sim.errors import InputError
+    from expander_sim.solver.driver import SolverSettings
+
+    kw = dict(geometry="uniflow", inlet="solenoid", fluid="nitrogen", p_supply=10e5, rpm=400.0)
+    for extra, field in ((dict(T_ambient=-5.0), "T_ambient"), (dict(T_ambient="abc"), "T_ambient"),
+                         (dict(params=5), "params"), (dict(params={5: 1}), "params"),
+                         (dict(calibrated="no"), "calibrated"), (dict(settings={}), "settings"),
+                         (dict(T_supply="300"), "T"), (dict(superheat=True), "superheat")):
+        with pytest.raises(InputError) as e:
+            run_case(**{**kw, **extra})
+        assert e.value.field == field and "\n" not in str(e.value)
+    for bad, field in ((dict(rtol=0), "settings.rtol"), (dict(stall_cycles=0), "settings.stall_cycles"),
+                       (dict(out_step_deg=0), "settings.out_step_deg"), (dict(method="bogus"), "settings.method"),
+                       (dict(max_cycles=0), "settings.max_cycles"), (dict(tol_mass=1.0), "settings.tol_mass")):
+        with pytest.raises(InputError) as e:
+            SolverSettings(**bad)
+        assert e.value.field == field
+    # numpy scalars are numbers, and run as the same float64 case (float32 arithmetic would shift the torque)
+    ref = run_case(**kw).torque_indicated_Nm
+    assert run_case(**{**kw, "rpm": np.float32(400.0)}).torque_indicated_Nm == ref
+    assert run_case(**{**kw, "rpm": np.int64(400)}).torque_indicated_Nm == ref
+
+
+def test_an_exhaust_enthalpy_below_the_liquid_line_is_no_state():
+    """At a pressure ratio near one the net exhaust flow is small against the flows out and back, and its mean
+    enthalpy can fall below the saturated liquid's: no dryness (it was reported as x = -0.11, 'wet')."""
+    r = run_case(geometry="uniflow", fluid="steam", p_supply=1.3e5, rpm=200.0)
+    assert r.exhaust_quality is None and r.h_exhaust_J_kg is None and r.exhaust_phase == "none"
+    assert "below the saturated liquid" in r.exhaust_note

@@ -270,3 +270,17 @@ def test_sweep_runs_a_repeated_point_once(tmp_path, capsys):
     assert rc == 0, err
     assert len(out.read_text().splitlines()) == 2
 
+
+
+def test_a_negative_value_with_a_unit_is_a_value_not_an_option(capsys):
+    rc, out, err = run_cli(["run", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "300", "--open", "-10deg",
+                            "--json"], capsys)
+    assert rc == 0, err
+    rc, out, err = run_cli(["run", "--fluid", "R1234yf", "--p", "3bar", "--T", "-10C"], capsys)
+    assert rc == 2 and "T: '263.15K'" in _one_line(err)  # read as -10 C (below its saturation: refused)
+
+
+def test_a_sweep_refuses_its_jobs_before_printing_its_header(capsys):
+    rc, out, err = run_cli(["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "300", "--jobs", "999"],
+                           capsys)
+    assert rc == 2 and out == "" and "jobs" in _one_line(err)

@@ -194,6 +194,12 @@ USER_BREAKS = [
      "less than one cycle (360 deg) from open_deg"),
     ("window of several cycles", _set("paths.0.area.close_deg", 9000.0), "paths[0].area.close_deg",
      "less than one cycle (360 deg) from open_deg"),
+    ("trapezoid ramp into the next opening", _set("paths.0.area", {"type": "trapezoid", "open_deg": 0.0,
+                                                                  "close_deg": 300.0, "ramp_deg": 120.0,
+                                                                  "diameter_mm": 6.0}),
+     "paths[0].area.ramp_deg", "<= 60 deg"),
+    ("a name that is a path", _set("name", "../escaped"), "name", "no path separator"),
+    ("a name with a newline", _set("name", "a\nb"), "name", "no path separator"),
 ]
 
 
@@ -433,3 +439,12 @@ def test_messages_name_the_file_key_or_the_flag_the_user_gave(tmp_path):
     with pytest.raises(InputError) as e:
         _load(tmp_path, "pdsim_piston", d)
     assert e.value.field == "pdsim_piston.toml: cycle_deg", str(e.value)
+
+
+def test_a_chamber_nothing_reaches_is_refused(tmp_path):
+    """A user machine's second chamber with no path at all kept its start state and 'converged'."""
+    d = copy.deepcopy(_data("pdsim_piston"))
+    d["chambers"].append(copy.deepcopy(d["chambers"][0]))
+    with pytest.raises(InputError) as e:
+        _load(tmp_path, "pdsim_piston", d)
+    assert e.value.field == "pdsim_piston.toml: chambers[1]", str(e.value)

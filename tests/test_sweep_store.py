@@ -66,3 +66,29 @@ def test_finish_orders_rows_as_the_sweep_and_keeps_other_rows_first(tmp_path):
     keys = [ln.rsplit(",", 1)[1] for ln in path.read_text().splitlines()[1:]]
     assert keys == ["old", "k1", "k2", "k3"]
     assert not (tmp_path / ".t.csv.tmp").exists()
+
+
+@pytest.mark.parametrize("text", [b"my precious notes, no newline", b"line one\nline two, no newline",
+                                  b"\xff\xfe junk\n"])
+def test_a_file_of_someone_elses_is_refused_untouched(tmp_path, text):
+    from expander_sim.errors import InputError
+    from expander_sim.sweep_store import SweepStore
+
+    path = tmp_path / "notes.csv"
+    path.write_bytes(text)
+    with pytest.raises(InputError, match="out"):
+        SweepStore(path, ["rpm", "torque"])
+    assert path.read_bytes() == text
+
+
+def test_a_repeated_header_line_is_not_a_row(tmp_path):
+    from expander_sim.sweep_store import SweepStore
+
+    path = tmp_path / "t.csv"
+    s = SweepStore(path, ["rpm", "torque"])
+    s.append("k1", {"rpm": 300, "torque": 0.5})
+    s.close()
+    path.write_text(path.read_text() + "rpm,torque,case_key\n")
+    s = SweepStore(path, ["rpm", "torque"])
+    assert list(s.rows) == ["k1"]
+    s.close()

@@ -42,6 +42,8 @@ from .wall_params import WALL_PARAMS
 SIGMA = 5.670374419e-8   # Stefan-Boltzmann constant [W/m2/K4] (CODATA 2018)
 G = 9.80665              # standard gravity [m/s2]
 T_AMBIENT_DEFAULT_K = 293.15  # test cell; logged in the SQA tests but never tabulated (operating_conditions.csv)
+# the rooms the outside correlations are used for [K] (-50 to +80 C: their air properties span 200-600 K of film)
+T_AMBIENT_RANGE_K = (223.15, 353.15)
 
 # Air at 1 atm, Incropera & DeWitt 6th ed. Table A.4: T [K], kinematic viscosity [m2/s], k [W/m/K], Pr [-]
 _AIR_T = np.array([200.0, 250.0, 300.0, 350.0, 400.0, 450.0, 500.0, 550.0, 600.0])

@@ -4,6 +4,7 @@ keys, types, ranges, tables, calibration entries and plans, every failure one In
 from __future__ import annotations
 
 import math
+import re
 
 from ..errors import InputError
 from ..parameter import check_range, is_number
@@ -64,6 +65,9 @@ def _check_keys(where: str, table: dict, keys: dict[str, Key], what: str, n_cham
 
 
 # ------------------------------------------------------------------------------------------- machines
+_NAME = re.compile(r"[A-Za-z0-9_+][A-Za-z0-9 _.+-]{0,99}")
+
+
 def check_machine_file(label: str, data: dict) -> None:
     """Check a machine file's data (``label`` its file name) against the schema; InputError on the first
     failure. Valve files are checked by :func:`check_valve_file` when the machine loads them."""
@@ -71,6 +75,11 @@ def check_machine_file(label: str, data: dict) -> None:
     if t not in ALL:
         raise InputError(f"{label}: type", t if t is not None else "missing", "one of " + ", ".join(ALL))
     _check_top(label, data, TOP, t, f"a {t} machine file")
+    name = data.get("name")
+    if name is not None and not _NAME.fullmatch(name):
+        # it names files (expsim scale --write-machine <dir>/<name>_x<factor>.toml) and heads one-line reports
+        raise InputError(f"{label}: name", name, "letters, digits, spaces and _ . + - (not first: a space, '.' "
+                         "or '-'), no path separator")
     inlets = data["inlets"]
     if not (inlets and all(isinstance(s, str) and s for s in inlets)):
         raise InputError(f"{label}: inlets", inlets, "a non-empty list such as [\"solenoid\", \"port\"]")

@@ -7,7 +7,8 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import SolverError
+from ..errors import InputError, SolverError
+from ..parameter import check_range
 from .explicit import integrate_cycle
 from .first_run import compile_notice
 from .kernel import MachineArrays
@@ -43,6 +44,23 @@ class SolverSettings:
     # chambers relabelled between them (solver/symmetry.py): the same steady state for 1/n of the cycles
     symmetric: bool = True
     recorded_tries: int = 5     # recorded (traces) cycles tried for one balanced within tol_mass/tol_energy
+
+    def __post_init__(self) -> None:
+        # one line naming the setting, not a ZeroDivisionError deep in a cycle; the balance tolerances at most
+        # 1e-3, so that "converged" still means a balanced cycle
+        for name, lo, hi in (("rtol", 0.0, 1e-2), ("rtol_stiff", 0.0, 1e-2), ("atol_scale", 0.0, 1.0),
+                             ("max_step_deg", 0.0, 90.0), ("tol_cycle", 0.0, 0.1), ("tol_mass", 0.0, 1e-3),
+                             ("tol_energy", 0.0, 1e-3), ("out_step_deg", 0.0, 30.0), ("auto_rhs_per_deg", 0.0, 1e6)):
+            check_range(f"settings.{name}", getattr(self, name), lo, hi, lo_open=True)
+        for name in ("max_cycles", "stall_cycles", "recorded_tries"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InputError(f"settings.{name}", v, "an integer >= 1")
+        if self.method not in ("auto", "explicit", "stiff"):
+            raise InputError("settings.method", self.method, "one of auto, explicit, stiff")
+        for name in ("accelerate", "symmetric"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"settings.{name}", getattr(self, name), "True or False")
 
 
 @dataclass
@@ -171,8 +189,6 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     cycles = 0
     final = False
     recorded = 0
-    if settings.method not in ("auto", "explicit", "stiff"):
-        raise ValueError(f"method: {settings.method!r} is not one of auto, explicit, stiff")
     stiff = settings.method == "stiff"
     budget = 10**12 if settings.method == "explicit" else int(settings.auto_rhs_per_deg * np.degrees(mach.cycle))
     anderson = _Anderson(reference_scales(mach, rho_ref, e_ref), lay)

@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..paths import DATA_DIRS, data_root
 
 _PACKAGE = Path(__file__).resolve().parent.parent
+_RECORD_START = '{"fold": '  # how every record line begins (RefitCheckpoint.fit writes the fold first)
 
 
 def _library_versions() -> str:
@@ -62,15 +63,22 @@ class RefitCheckpoint:
         self.kept: dict[str, dict] = {}
         self.reused = 0
         self.run = 0
-        self._log = AppendLog(self.path)
-        for n, line in enumerate(self._log.text.splitlines(), 1):
-            try:
-                rec = json.loads(line)
-                key, fit = rec["key"], rec["fit"]
-            except (ValueError, KeyError, TypeError):
-                self._log.close()
-                raise InputError("checkpoint", str(self.path), f"a new file or one written by `expsim validate "
-                                 f"--cross --checkpoint` (line {n} is not a refit record)") from None
+        records: list[tuple[str, dict]] = []
+
+        def ours(whole: str, cut: str) -> None:  # refit records, and (a crash mid-write) the start of one
+            for n, line in enumerate(whole.splitlines(), 1):
+                try:
+                    rec = json.loads(line)
+                    records.append((rec["key"], rec["fit"]))
+                except (ValueError, KeyError, TypeError):
+                    raise InputError("checkpoint", str(path), f"a new file or one written by `expsim validate "
+                                     f"--cross --checkpoint` (line {n} is not a refit record)") from None
+            if cut and not _RECORD_START.startswith(cut[:len(_RECORD_START)]):
+                raise InputError("checkpoint", str(path), "a new file or one written by `expsim validate --cross "
+                                 "--checkpoint` (its last line is not a refit record)")
+
+        self._log = AppendLog(self.path, ours, "checkpoint")
+        for key, fit in records:
             self.kept.setdefault(key, fit)
 
     def key(self, fold: str) -> str:

@@ -94,6 +94,10 @@ def _user_area(d, where, theta, cyc):
             k = _unum(d, "k", where, keys)
             return ports.cosine_window(theta, o, c, A_max, k, d.get("phase", keys["phase"].default), period=cyc), note
         r = _unum(d, "ramp_deg", where, keys) * D2R
+        span = math.remainder(c - o, cyc) % cyc  # the open span between the 50 % points
+        if span + r > cyc:  # the closing ramp would run into the next opening: a step in the area
+            raise InputError(f"{where}.ramp_deg", d["ramp_deg"], f"<= {(cyc - span) / D2R:.6g} deg (the window's "
+                             f"span, {span / D2R:.6g} deg, and its ramp within one cycle)")
         return ports.trapezoid_window(theta, o, c, r, A_max, period=cyc), note
     if t == "constant":
         return np.full(theta.size, A_max), {}
@@ -144,6 +148,10 @@ class User(Builder):
             if not any(end in (pth.a, pth.b) and float(np.max(pth.CA)) > 0.0 for pth in paths):
                 raise InputError(f"{spec.label}: paths", f"no open path to the {end}",
                                  f"at least one path with a = or b = \"{end}\" and an area > 0 somewhere in the cycle")
+        for i in range(len(chs)):  # nor a chamber that nothing reaches (its gas stays at its start state)
+            if not any(i in (pth.a, pth.b) and float(np.max(pth.CA)) > 0.0 for pth in paths):
+                raise InputError(f"{spec.label}: chambers[{i}]", names[i], "a chamber with a path of area > 0 "
+                                 "somewhere in the cycle")
         extra = spec.data.get("info", {})  # a table (checked on load)
         dims = {key.replace("_mm", "_m"): spec.params().num("info", key) * MM
                 for key in ("bore_mm", "stroke_mm") if key in extra}
