@@ -189,8 +189,7 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
     if ex_phase == "none":
         note = (f"the net exhaust flow's mean enthalpy ({h_out / 1e3:.4g} kJ/kg) is below the saturated liquid's at "
                 f"{op.p_exhaust / 1e5:.4g} bar: the net flow ({res.m_out_kg:.3g} kg per cycle) is too small against "
-                "the flows out and back for a mean exhaust state")
-        h_out = None
+                "the flows out and back for a mean exhaust state (its mean enthalpy is kept: no dryness)")
     dh_s = case.dh_s
     disp = float(sm.displacement_m3)
     return Result(
@@ -204,7 +203,8 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
         filling_factor=m_in / (sup.rho * disp * sm.n_ch) if disp > 0 else None,
         isentropic_efficiency=res.work_J / (m_in * dh_s) if m_in > 0 and dh_s > 0 else None,
         exhaust_quality=x_out, exhaust_phase=ex_phase, h_exhaust_J_kg=h_out, exhaust_note=note,
-        T_exhaust_K=exhaust_temperature(case.fluid, op.p_exhaust, h_out, ex_phase) if h_out is not None else None,
+        T_exhaust_K=(exhaust_temperature(case.fluid, op.p_exhaust, h_out, ex_phase)
+                     if h_out is not None and ex_phase != "none" else None),
         heat_to_wall_J=float(-res.heat_J.sum()),
         converged=bool(res.converged), convergence_reason=res.convergence_reason, cycles=res.cycles,
         mass_balance_rel=res.mass_balance_rel,

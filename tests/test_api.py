@@ -137,5 +137,6 @@ def test_an_exhaust_enthalpy_below_the_liquid_line_is_no_state():
     """At a pressure ratio near one the net exhaust flow is small against the flows out and back, and its mean
     enthalpy can fall below the saturated liquid's: no dryness (it was reported as x = -0.11, 'wet')."""
     r = run_case(geometry="uniflow", fluid="steam", p_supply=1.3e5, rpm=200.0)
-    assert r.exhaust_quality is None and r.h_exhaust_J_kg is None and r.exhaust_phase == "none"
+    assert r.exhaust_quality is None and r.exhaust_phase == "none" and r.T_exhaust_K is None
+    assert r.h_exhaust_J_kg < 439e3  # the mean itself, kept: below h_l(1.2 bar) = 439 kJ/kg
     assert "below the saturated liquid" in r.exhaust_note
