@@ -209,7 +209,11 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         check_scheduler(a.scheduler)
     else:
         check_jobs(a.jobs)
-    # every point's conditions before any point runs: a bad one would otherwise stop the sweep midway
+    # every point's conditions before any point runs: a bad one would otherwise stop the sweep midway. Their
+    # property tables load here, beside the cycle kernels, which start loading first (as api.sweep would)
+    from .solver.first_run import start_background_compile
+
+    start_background_compile()
     for f in dict.fromkeys(fluids):
         for p in dict.fromkeys(pressures):
             check_conditions(f, p, base.get("T_supply"), base.get("p_exhaust"), base.get("superheat"))
