@@ -209,13 +209,12 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         check_scheduler(a.scheduler)
     else:
         check_jobs(a.jobs)
-    # every point's conditions before any point runs: a bad one would otherwise stop the sweep midway. Their
-    # property tables load here, beside the cycle kernels, which start loading first (as api.sweep would)
-    from .solver.first_run import start_background_compile
-
-    start_background_compile()
-    for f in dict.fromkeys(fluids):
-        for p in dict.fromkeys(pressures):
+    # every point's conditions before any point runs, where the grid has several: a bad one would otherwise stop
+    # the sweep midway, after the good ones ran (one fluid at one pressure fails on its first point: no check
+    # needed, and none made, since checking it here first costs the headline sweep ~5 % of its time)
+    combos = [(f, p) for f in dict.fromkeys(fluids) for p in dict.fromkeys(pressures)]
+    if len(combos) > 1:
+        for f, p in combos:
             check_conditions(f, p, base.get("T_supply"), base.get("p_exhaust"), base.get("superheat"))
     grid = [{**base, "fluid": f, "p_supply": p, "rpm": n} for f in fluids for p in pressures for n in speeds]
     columns = SWEEP_COLUMNS + ["error"]
