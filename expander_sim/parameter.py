@@ -15,8 +15,10 @@ from .errors import InputError
 
 def is_number(v: object) -> bool:
     """A finite real number (int, float, or a numpy scalar of either) that is not a bool."""
-    return (isinstance(v, numbers.Real) and not isinstance(v, bool) and type(v).__name__ != "bool_"
-            and math.isfinite(v))
+    t = type(v)
+    if t is float or t is int:  # the common case first: an ABC isinstance costs ten times more
+        return math.isfinite(v)
+    return isinstance(v, numbers.Real) and t is not bool and t.__name__ != "bool_" and math.isfinite(v)
 
 
 def _fmt(v: float) -> str:
