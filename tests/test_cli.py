@@ -171,7 +171,10 @@ def test_validate_json_contract(capsys):
 
 
 def _one_line(err: str) -> str:
-    lines = [ln for ln in err.splitlines() if ln.strip()]
+    """The one answer line of stderr, past the first-run notices (a table built, a kernel compiled)."""
+    from fuzz_cases import _answer_lines
+
+    lines = [ln for ln in _answer_lines(err) if ln.strip()]
     assert len(lines) == 1 and "Traceback" not in err, err
     return lines[0]
 
