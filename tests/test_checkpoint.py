@@ -134,13 +134,3 @@ def test_checkpoint_without_cross_is_refused_in_one_line():
     assert r.returncode != 0
     assert "checkpoint" in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
-
-@pytest.mark.parametrize("text", [b"important data without a trailing newline", b"my notes\nsecond line, no newline",
-                                  b"\xff\xfe\x00binary\n"])
-def test_a_file_of_someone_elses_is_refused_untouched(tmp_path, text):
-    """Checked before a cut last line is dropped: a foreign file is never shortened, whatever its last line."""
-    path = tmp_path / "notes.txt"
-    path.write_bytes(text)
-    with pytest.raises(InputError, match="checkpoint"):
-        cp.RefitCheckpoint(path, {})
-    assert path.read_bytes() == text

@@ -68,22 +68,30 @@ def test_finish_orders_rows_as_the_sweep_and_keeps_other_rows_first(tmp_path):
     assert not (tmp_path / ".t.csv.tmp").exists()
 
 
-@pytest.mark.parametrize("text", [b"my precious notes, no newline", b"line one\nline two, no newline",
-                                  b"\xff\xfe junk\n"])
-def test_a_file_of_someone_elses_is_refused_untouched(tmp_path, text):
-    from expander_sim.errors import InputError
-    from expander_sim.sweep_store import SweepStore
+def _sweep_store(path):
+    return SweepStore(path, ["rpm", "torque"])
 
-    path = tmp_path / "notes.csv"
+
+def _refit_checkpoint(path):
+    from expander_sim.validation.checkpoint import RefitCheckpoint
+
+    return RefitCheckpoint(path, {})
+
+
+@pytest.mark.parametrize("text", [b"my precious notes, no newline", b"line one\nline two, no newline",
+                                  b"\xff\xfe\x00binary\n"])
+@pytest.mark.parametrize("store,flag", [(_sweep_store, "out"), (_refit_checkpoint, "checkpoint")])
+def test_a_file_of_someone_elses_is_refused_untouched(tmp_path, text, store, flag):
+    """Both durable files (durable.AppendLog) check a file before they cut its last line: a foreign file is refused
+    in one line naming the flag and never shortened, whatever its last line."""
+    path = tmp_path / "notes.txt"
     path.write_bytes(text)
-    with pytest.raises(InputError, match="out"):
-        SweepStore(path, ["rpm", "torque"])
+    with pytest.raises(InputError, match=flag):
+        store(path)
     assert path.read_bytes() == text
 
 
 def test_a_repeated_header_line_is_not_a_row(tmp_path):
-    from expander_sim.sweep_store import SweepStore
-
     path = tmp_path / "t.csv"
     s = SweepStore(path, ["rpm", "torque"])
     s.append("k1", {"rpm": 300, "torque": 0.5})
