@@ -154,3 +154,14 @@ def test_traces_integral_equals_reported_work():
     dV = res.states[:, 0, 7]
     dth = res.cycle_rad / p.size
     assert np.sum(p * dV) * dth == pytest.approx(res.work_J, rel=5e-3)
+
+
+def test_a_solve_stops_on_its_right_hand_side_budget():
+    """A machine whose time scales are too far apart (a chamber of 1e-12 cc stepped for 6 minutes before) stops
+    with a solver error naming the budget, at SolverSettings.max_rhs."""
+    from expander_sim.api import run_case
+    from expander_sim.errors import SolverError
+
+    with pytest.raises(SolverError, match="right-hand sides"):
+        run_case(geometry="wankel", fluid="nitrogen", p_supply=10e5, rpm=300.0,
+                 settings=SolverSettings(max_rhs=5_000))

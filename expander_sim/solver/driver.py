@@ -44,6 +44,8 @@ class SolverSettings:
     # chambers relabelled between them (solver/symmetry.py): the same steady state for 1/n of the cycles
     symmetric: bool = True
     recorded_tries: int = 5     # recorded (traces) cycles tried for one balanced within tol_mass/tol_energy
+    # right-hand sides one solve may take in all (~40-60 s): a validation run takes 1e4-1e6, a 1e-7 cc chamber 6e6
+    max_rhs: int = 20_000_000
 
     def __post_init__(self) -> None:
         # one line naming the setting, not a ZeroDivisionError deep in a cycle; the balance tolerances at most
@@ -52,7 +54,7 @@ class SolverSettings:
                              ("max_step_deg", 0.0, 90.0), ("tol_cycle", 0.0, 0.1), ("tol_mass", 0.0, 1e-3),
                              ("tol_energy", 0.0, 1e-3), ("out_step_deg", 0.0, 30.0), ("auto_rhs_per_deg", 0.0, 1e6)):
             check_range(f"settings.{name}", getattr(self, name), lo, hi, lo_open=True)
-        for name in ("max_cycles", "stall_cycles", "recorded_tries"):
+        for name in ("max_cycles", "stall_cycles", "recorded_tries", "max_rhs"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InputError(f"settings.{name}", v, "an integer >= 1")
@@ -215,13 +217,21 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         # carry its transient, which a whole first cycle spreads over the cycle: the windows of the first cycle
         # share that cycle's budget, so that a start transient alone does not make a machine "stiff"
         allowed = budget - first_rhs if first_cycle else int(budget * share)
+        # the whole solve's budget bounds every integration too: a machine whose time scales are too far apart
+        # (a chamber of 1e-12 cc on a port) would otherwise step for minutes
+        left = settings.max_rhs - total_rhs
+        cap = left if stiff else min(allowed, left)
         with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"):
             y_end, h_new, n_steps, n_rej, n_rhs, status = integrate(
                 tab, m_run, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
-                out_st, out_flow, film_max, p_max, 10**12 if stiff else allowed)
+                out_st, out_flow, film_max, p_max, cap)
         total_rhs += n_rhs
         if first_cycle:
             first_rhs += n_rhs
+        if status == 3 and cap == left:
+            raise SolverError(f"the cycles took more than {settings.max_rhs:.3g} right-hand sides ({turns:.3g} cycles "
+                              "done): the machine's time scales are too far apart for this solver (a chamber tiny "
+                              "against its ports?); SolverSettings.max_rhs is the budget")
         if status == 3:  # too stiff for explicit steps: redo this cycle linearly implicit
             stiff = True
             anderson.reset()
@@ -234,7 +244,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         if status == 1:
             raise SolverError(_left_table(tab, integrate, (tab, m_run, 0.0, y_start, rtol,
                                                           scale_abs * (rtol / settings.rtol), h_cycle, max_step, n_out),
-                                          10**12 if stiff else allowed))
+                                          cap))
         if status == 2 or not np.all(np.isfinite(y_end)):
             raise SolverError("integration step collapsed (stiff or unphysical state); check the machine data")
         figs = _cycle_figures(y_start, y_end, lay, supply, exhaust, dh_s)
