@@ -187,8 +187,8 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     heat_on = bool(enabled & {"heat", "condensation"})
     # a model named by the machine file is reported under its key, not as the --heat-model flag
     model_field = "heat-model" if heat_model is not None else f"{spec.label}: losses.heat_model"
-    if heat_model is not None:
-        check_model(heat_model, sm.info)  # a bad name is refused whether or not the losses use it
+    if heat_model is not None and not heat_on:
+        check_model(heat_model, sm.info)  # a bad name is refused even where the losses do not use it
     T_w = None
     if heat_on:
         model_name = check_model(model_name, sm.info, model_field)

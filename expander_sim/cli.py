@@ -194,14 +194,9 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     base = _case_kwargs(a)
     fluids = a.fluid or ["steam"]
     pressures = [parse_quantity(p, "pressure", "p") for p in (a.p or ["10bar"])]
-    if a.rpm is not None:
-        speeds = parse_range(a.rpm, "speed", "rpm")
-    else:
-        spec = load_machine(a.geometry)
-        speeds = list(spec.tested_rpm(a.inlet))
+    spec = load_machine(a.geometry)  # once: its tested speeds and the digest of its files below
+    speeds = _speeds(a, spec)
     for s in speeds:
-        if not s > 0:
-            raise InputError("rpm", s, "speeds > 0 rpm")
         check_range("rpm", s, *RPM_RANGE, unit="rpm")
     from .executor import check_jobs, check_scheduler
 
@@ -220,7 +215,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     columns = SWEEP_COLUMNS + ["error"]
     # a row is keyed by its inputs and by the content of the files its machine is read from: a resumed sweep
     # of an edited machine file runs its points again rather than keep rows of the old machine
-    source = load_machine(a.geometry).source_digest()
+    source = spec.source_digest()
     keys = [case_key({**kw, "machine_sha256": source}) for kw in grid]
     # a point named twice (10bar and 1MPa, or 300,300) is one point: run and written once
     first = {k: i for i, k in reversed(list(enumerate(keys)))}
@@ -260,6 +255,15 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         if store is not None:
             store.close()
     return 0 if failures == 0 else 3
+
+
+def _speeds(a: argparse.Namespace, spec) -> list[float]:
+    """``--rpm`` (a range or list) or, without it, the speeds the thesis tested the machine's inlet at [rpm]."""
+    speeds = parse_range(a.rpm, "speed", "rpm") if a.rpm is not None else list(spec.tested_rpm(a.inlet))
+    for s in speeds:
+        if not s > 0:
+            raise InputError("rpm", s, "speeds > 0 rpm")
+    return speeds
 
 
 def _parse_sizes(text: str) -> list[float]:
@@ -330,10 +334,7 @@ def cmd_scale(a: argparse.Namespace) -> int:
     base.pop("geometry")
     fluids = a.fluid or ["steam"]
     pressures = [parse_quantity(p, "pressure", "p") for p in (a.p or ["10bar"])]
-    speeds = parse_range(a.rpm, "speed", "rpm") if a.rpm is not None else list(spec.tested_rpm(a.inlet))
-    for s in speeds:
-        if not s > 0:
-            raise InputError("rpm", s, "speeds > 0 rpm")
+    speeds = _speeds(a, spec)
     if a.out:
         check_output_path("out", a.out)  # before the study runs, so no finished point is lost
     if a.plots:

@@ -93,25 +93,18 @@ def default_model(kind: MachineKind) -> str:
 def check_model(model_name: object, info: MachineInfo, field: str = "heat-model") -> str:
     """The normalised model name, or an InputError naming ``field`` (the flag, or the machine file's
     ``losses.heat_model`` key the name came from) and what the machine lacks."""
-    try:
-        return _check_model(model_name, info)
-    except InputError as e:
-        raise InputError(field, e.value, e.allowed) from None
-
-
-def _check_model(model_name: object, info: MachineInfo) -> str:
     name = model_name.strip().lower() if isinstance(model_name, str) else model_name
     if not isinstance(name, str) or name not in W.MODEL_NUMBERS:
-        raise InputError("heat-model", model_name, "one of " + ", ".join(W.MODEL_NUMBERS))
+        raise InputError(field, model_name, "one of " + ", ".join(W.MODEL_NUMBERS))
     fits = PISTON_MODELS if info.kind is not MachineKind.WANKEL else ("wankel",)
     if info.kind is MachineKind.USER:
         fits = tuple(m for m in PISTON_MODELS if all(getattr(info, f) is not None for f in REQUIRES[m]))
     if name == "wankel" and info.kind is not MachineKind.WANKEL:
-        raise InputError("heat-model", model_name, f"a model for this {info.kind.family} machine: "
+        raise InputError(field, model_name, f"a model for this {info.kind.family} machine: "
                          f"'wankel' needs a Wankel machine; use {' or '.join(fits)}")
     missing = [f for f in REQUIRES.get(name, ()) if getattr(info, f) is None]
     if missing:
-        raise InputError("heat-model", model_name,
+        raise InputError(field, model_name,
                          f"a model this {info.kind.family} machine can feed: {name} needs the "
                          f"{' and '.join(f.removesuffix('_m') for f in missing)} (the machine file's [info] "
                          f"bore_mm/stroke_mm); use {' or '.join(fits) or 'constant'}")

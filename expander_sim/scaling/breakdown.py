@@ -97,17 +97,16 @@ def _loss_free_case(case_kw: dict):
     from ..assemble import assemble
 
     names = inspect.signature(assemble).parameters
-    return assemble(**_without_losses(case_kw, names), losses="none")
+    return assemble(**{k: v for k, v in _without_losses(case_kw).items() if k in names}, losses="none")
 
 
 # the keywords of a wall that a loss-free run has none of (assemble refuses them without heat or friction)
 _WALL_KEYS = ("losses", "T_wall", "heat_model", "wall")
 
 
-def _without_losses(case_kw: dict, names=None) -> dict:
-    """``case_kw`` for a loss-free run: without the losses and the wall's keywords (and, given ``names``,
-    only those)."""
-    return {k: v for k, v in case_kw.items() if k not in _WALL_KEYS and (names is None or k in names)}
+def _without_losses(case_kw: dict) -> dict:
+    """``case_kw`` for a loss-free run: without the losses and the wall's keywords."""
+    return {k: v for k, v in case_kw.items() if k not in _WALL_KEYS}
 
 
 def supply_path_chambers(case_kw: dict) -> list[tuple[int, int]]:

@@ -144,12 +144,13 @@ class User(Builder):
             paths.append(FlowPathSample(name, pd["a"], pd["b"], Cd * Ag))
             if tinfo:
                 timing[name] = {**tinfo, "source": f"{spec.label} (user-defined area law)"}
+        ends = [(pth.a, pth.b) for pth in paths if float(np.max(pth.CA)) > 0.0]  # of the paths open sometime
         for end in ("supply", "exhaust"):  # a machine the fluid cannot pass through has no cyclic state
-            if not any(end in (pth.a, pth.b) and float(np.max(pth.CA)) > 0.0 for pth in paths):
+            if not any(end in ab for ab in ends):
                 raise InputError(f"{spec.label}: paths", f"no open path to the {end}",
                                  f"at least one path with a = or b = \"{end}\" and an area > 0 somewhere in the cycle")
         for i in range(len(chs)):  # nor a chamber that nothing reaches (its gas stays at its start state)
-            if not any(i in (pth.a, pth.b) and float(np.max(pth.CA)) > 0.0 for pth in paths):
+            if not any(i in ab for ab in ends):
                 raise InputError(f"{spec.label}: chambers[{i}]", names[i], "a chamber with a path of area > 0 "
                                  "somewhere in the cycle")
         extra = spec.data.get("info", {})  # a table (checked on load)
