@@ -1,9 +1,10 @@
 """The solver's speed-ups change no answer: the per-node nozzle cache returns the uncached nozzle's numbers
 bit for bit; the background precompile compiles the signature the driver calls; first runs say what
-they do on stderr."""
+they do on stderr; the right-hand side without Numba's reference counting gives the counted numbers."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from numba import njit
 
 from expander_sim.api import run_case
@@ -81,3 +82,37 @@ def test_table_build_says_what_it_does(tmp_path, monkeypatch, capsys):
     assert "built the Nitrogen property table in" in err
     get_fluid("nitrogen", n_grid=12, T_max=421.0 - 1.0)  # same table: from memory, nothing said
     assert "building" not in capsys.readouterr().err
+
+
+
+def test_right_hand_side_kernels_run_without_reference_counting():
+    # jit_options.NO_REFCOUNT: Numba's runtime switched off in every kernel called per right-hand side (half
+    # of a one-chamber right-hand side was its reference counting)
+    from expander_sim.losses import correlations, wall
+    from expander_sim.solver import kernel, steps, stiff
+
+    for fn in (kernel.rhs, kernel.rhs_part, wall.convective_h, wall.saturation, correlations.poly_ln_p,
+               steps._error_norm, stiff._lu_factor, stiff._lu_solve, stiff._w_solve):
+        assert fn.targetoptions.get("_nrt") is False, fn.__name__
+
+
+@pytest.mark.slow
+def test_right_hand_side_without_reference_counting_gives_the_counted_numbers():
+    # the same source compiled with Numba's runtime on (about 30 s of compilation): bit for bit the same
+    from expander_sim.assemble import assemble, with_wall
+    from expander_sim.solver import kernel
+    from expander_sim.solver.state import N_COL, Layout
+
+    case = assemble(geometry="uniflow", fluid="steam", p_supply=10e5, rpm=400.0)
+    mach = with_wall(case, 400.0)
+    n, k = case.sm.n_ch, mach.CA.shape[0]
+    y = np.zeros(Layout(n, k).size)
+    y[:3 * n] = case.y0[:3 * n]
+    counted = njit(kernel.rhs_part.py_func)
+    for theta in np.linspace(0.0, mach.cycle, 7):
+        f_off, f_on = np.empty(y.size), np.empty(y.size)
+        kernel.rhs_part(case.fluid.table, mach, theta, y, f_off, np.empty((n, N_COL)), np.empty(k),
+                        kernel.new_node_cache(mach), -1, False)
+        counted(case.fluid.table, mach, theta, y, f_on, np.empty((n, N_COL)), np.empty(k),
+                kernel.new_node_cache(mach), -1, False)
+        assert np.array_equal(f_off, f_on)

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..jit_options import NO_REFCOUNT
+
 
 @njit(cache=True)
 def power_law(T, y0, n, T_ref):
@@ -124,7 +126,7 @@ def nusselt_film_h(rho_l: float, rho_v: float, h_fg: float, k_l: float, mu_l: fl
     return 0.943 * (g * rho_l * (rho_l - rho_v) * k_l ** 3 * hfg / (mu_l * L * dT)) ** 0.25
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def poly_ln_p(c, i0, n, lnp):
     """Horner evaluation of sum_j c[i0 + j] lnp^j, j = 0..n-1 (saturation fits in ln(p / 1 bar))."""
     acc = 0.0

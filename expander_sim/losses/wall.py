@@ -35,6 +35,7 @@ import math
 
 from numba import njit
 
+from ..jit_options import NO_REFCOUNT
 from .correlations import adair_h, adair_swirl, annand_h, poly_ln_p, power_law, wankel_h, woschni_h
 
 MODEL_NONE = 0
@@ -81,7 +82,7 @@ N_PAR = P_HV + N_FIT    # 37 columns of the per-chamber parameter row; unused co
 _DH_MIN = 1e4   # [J/kg] floor of the latent enthalpy difference (never reached for water: >= 1.2e6)
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def convective_h(model, par, p, T, rho, V, A_wall, omega):
     """Convective heat transfer coefficient [W/m2/K] of the chamber, multiplier applied (model 1: not)."""
     if model == MODEL_CONSTANT_H:
@@ -115,7 +116,7 @@ def convective_h(model, par, p, T, rho, V, A_wall, omega):
     return par[P_MULT] * hc
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def saturation(par, p):
     """T_sat(p) [K] and h_v(p) [J/kg] from the pack-time fits (ln p clamped to the fit's range)."""
     lnp = math.log(p * 1e-5) if p > 0.0 else par[P_LNP_LO]

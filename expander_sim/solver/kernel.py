@@ -27,6 +27,7 @@ from numba import njit
 
 from ..flow.nozzle import throat_flux_arrays, upstream_state_arrays
 from ..fluids.kernels import ru_core
+from ..jit_options import NO_REFCOUNT
 from ..losses.wall import wall_exchange
 from .state import (COL_A_WALL, COL_DV, COL_H, COL_P, COL_RHO, COL_S, COL_T, COL_V, COL_X, i_energy,
                     i_film, i_film_enthalpy, i_heat, i_mass, i_path_enthalpy, i_path_mass, i_work)
@@ -248,7 +249,7 @@ def _node_flux(ps_blk, ps_bnd, ps_F, sp_F, ps_lpmax, sp_x0, sp_dx, nodes, up, p0
     return g
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def rhs(tab, mach, theta, y, f, st, flows, nodes):
     """dy/dtheta of the state vector (layout in the module docstring). Returns the table status.
 
@@ -266,7 +267,7 @@ def _upstream_h(st, res_p, res_h, res_s, n, a, b):
     return ha
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def rhs_part(tab, mach, theta, y, f, st, flows, nodes, only, film_only):
     """:func:`rhs` (``only`` < 0), or the same right-hand side at a state ``y`` that differs from the one
     ``st``, ``flows`` and ``nodes`` were last filled at (by :func:`rhs`, same ``theta``) in chamber ``only``

@@ -7,11 +7,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..jit_options import NO_REFCOUNT
 from .kernel import rhs
 from .state import COL_P, i_energy, i_film, i_mass
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _error_norm(y, ynew, err, n_ctrl, scale_abs, rtol):
     acc = 0.0
     for i in range(n_ctrl):

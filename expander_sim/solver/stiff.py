@@ -6,7 +6,8 @@ from numba import njit
 
 # Numba's disk cache of this integrator is keyed on this file alone, yet holds the right-hand side compiled
 # into it: a change of kernel.py (or fluids/kernels.py, flow/nozzle.py, steps.py) reaches it only when this file
-# changes too (last: the integrated span, MachineArrays.span, for machines whose chambers repeat)
+# changes too (last: the right-hand side compiled without reference counting, jit_options.NO_REFCOUNT)
+from ..jit_options import NO_REFCOUNT
 from .kernel import new_node_cache, rhs, rhs_part
 from .state import N_COL, i_film, n_controlled
 from .steps import _accept, _cycle_span, _start, _grow, _shrink, _next_h, _record_dense, _track_peak, _trial_norm
@@ -24,7 +25,7 @@ _KR_C1X, _KR_C2X, _KR_C3X, _KR_C4X = 0.5, -1.5, 121.0 / 50.0, 29.0 / 250.0
 _KR_A2X, _KR_A3X = 1.0, 3.0 / 5.0
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _lu_factor(A, piv):
     """In-place LU with partial pivoting of a small dense matrix (Golub & Van Loan, alg. 3.4.1)."""
     n = A.shape[0]
@@ -49,7 +50,7 @@ def _lu_factor(A, piv):
                 A[i, j] -= A[i, k] * A[k, j]
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _lu_solve(A, piv, b):
     n = A.shape[0]
     for k in range(n):
@@ -67,13 +68,12 @@ def _lu_solve(A, piv, b):
         b[i] /= A[i, i]
 
 
-@njit(cache=True)
-def _w_solve(LU, piv, J, ginv, r, out, n_ctrl):
+@njit(**NO_REFCOUNT)
+def _w_solve(LU, piv, J, ginv, r, out, n_ctrl, b):
     """out = (I/(gamma h) - J)^-1 r for J = [[J11, 0], [J21, 0]]: accumulators never feed back.
 
-    ``LU`` holds the factors of I/(gamma h) - J11 and ``ginv`` = 1/(gamma h)."""
+    ``LU`` holds the factors of I/(gamma h) - J11 and ``ginv`` = 1/(gamma h); ``b`` (n_ctrl,) is work space."""
     ny = r.shape[0]
-    b = np.empty(n_ctrl)
     for i in range(n_ctrl):
         b[i] = r[i]
     _lu_solve(LU, piv, b)
@@ -132,6 +132,7 @@ def integrate_cycle_stiff(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, 
     live = np.ones(n_ctrl, dtype=np.bool_)
     LU = np.empty((n_ctrl, n_ctrl))
     piv = np.zeros(n_ctrl, dtype=np.int64)
+    wb = np.empty(n_ctrl)
     st0 = np.empty((n, N_COL))
     flows0 = np.empty(k)
     nodes0 = np.empty_like(nodes)
@@ -182,22 +183,22 @@ def integrate_cycle_stiff(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, 
         _lu_factor(LU, piv)
         for i in range(ny):
             r[i] = F0[i] + h * _KR_C1X * Tt[i]
-        _w_solve(LU, piv, J, ginv, r, k1, n_ctrl)
+        _w_solve(LU, piv, J, ginv, r, k1, n_ctrl, wb)
         for i in range(ny):
             yt[i] = y[i] + _KR_A21 * k1[i]
         rhs(tab, mach, theta + _KR_A2X * h, yt, F1, st, flows, nodes)
         for i in range(ny):
             r[i] = F1[i] + h * _KR_C2X * Tt[i] + _KR_C21 * k1[i] / h
-        _w_solve(LU, piv, J, ginv, r, k2, n_ctrl)
+        _w_solve(LU, piv, J, ginv, r, k2, n_ctrl, wb)
         for i in range(ny):
             yt[i] = y[i] + _KR_A31 * k1[i] + _KR_A32 * k2[i]
         rhs(tab, mach, theta + _KR_A3X * h, yt, F1, st, flows, nodes)
         for i in range(ny):
             r[i] = F1[i] + h * _KR_C3X * Tt[i] + (_KR_C31 * k1[i] + _KR_C32 * k2[i]) / h
-        _w_solve(LU, piv, J, ginv, r, k3, n_ctrl)
+        _w_solve(LU, piv, J, ginv, r, k3, n_ctrl, wb)
         for i in range(ny):
             r[i] = F1[i] + h * _KR_C4X * Tt[i] + (_KR_C41 * k1[i] + _KR_C42 * k2[i] + _KR_C43 * k3[i]) / h
-        _w_solve(LU, piv, J, ginv, r, k4, n_ctrl)
+        _w_solve(LU, piv, J, ginv, r, k4, n_ctrl, wb)
         for i in range(ny):
             ynew[i] = y[i] + _KR_B1 * k1[i] + _KR_B2 * k2[i] + _KR_B3 * k3[i] + _KR_B4 * k4[i]
         stat2 = rhs(tab, mach, theta + h, ynew, F2, st, flows, nodes)
