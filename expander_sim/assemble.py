@@ -86,6 +86,12 @@ class Case:
         return self.supply.h - self.h_s_out
 
 
+def _kernel_array(a) -> np.ndarray:
+    """``a`` as the kernels are compiled for it: C-contiguous, float, writeable. A read-only array (a sampled
+    grid shared through a memo) is another Numba type, and would compile every kernel again for it."""
+    return np.require(a, dtype=float, requirements=("C", "W"))
+
+
 def build_arrays(sm: SampledMachine, omega: float, reservoirs: dict[str, dict], heat_model: np.ndarray,
                  heat_par: np.ndarray) -> tuple[MachineArrays, list[int], list[int], list[str]]:
     """Turn a sampled machine into kernel arrays; paths oriented supply -> chamber -> exhaust."""
@@ -108,8 +114,7 @@ def build_arrays(sm: SampledMachine, omega: float, reservoirs: dict[str, dict], 
             exhaust.append(j)
     mach = MachineArrays(
         cycle=float(sm.cycle_rad), omega=float(omega),
-        V=np.ascontiguousarray(sm.V, dtype=float), dV=np.ascontiguousarray(sm.dV, dtype=float),
-        A_wall=np.ascontiguousarray(sm.A_wall, dtype=float),
+        V=_kernel_array(sm.V), dV=_kernel_array(sm.dV), A_wall=_kernel_array(sm.A_wall),
         path_a=np.array(pa, dtype=np.int64), path_b=np.array(pb, dtype=np.int64),
         CA=np.ascontiguousarray(np.array(rows).reshape(len(rows), -1)),
         res_p=np.array([reservoirs[r]["p"] for r in names]),

@@ -71,9 +71,12 @@ def transport_fit(fluid) -> dict:
     3 % mu, 9 % k, 14 % Pr, since near-saturated vapour properties also depend on p; nitrogen 4 %).
     """
     name = _coolprop_name(fluid)
+    if name in _TRANSPORT_MEMO:  # asked for at every assembly and wall temperature tried: not the file each time
+        return _TRANSPORT_MEMO[name]
     key = f"transport:{name}"
     cached = _load_cache().get(key)
     if cached is not None:
+        _TRANSPORT_MEMO[name] = cached
         return cached
     import CoolProp.CoolProp as CP  # noqa: PLC0415 - only on a cold cache
 
@@ -115,7 +118,11 @@ def transport_fit(fluid) -> dict:
         out[lab] = [float(np.exp(c)), float(n)]
         out[lab + "_max_rel_err"] = err
     _store_cache(key, out)
+    _TRANSPORT_MEMO[name] = out
     return out
+
+
+_TRANSPORT_MEMO: dict[str, dict] = {}
 
 
 def _sat_samples_fluid(fluid, p: np.ndarray):

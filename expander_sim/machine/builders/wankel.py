@@ -3,6 +3,7 @@ valves (and with the supply fitting), side-housing exhaust ports."""
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -45,6 +46,25 @@ def wankel_geometry(spec) -> dict:
     return g
 
 
+@lru_cache(maxsize=16)
+def _rotor_grids(e: float, R: float, B: float, V_extra: float, psis: tuple, port_len: float, port_w: float,
+                 theta_bytes: bytes):
+    """Volume [m3], dV/dtheta [m3/rad] and wall area [m2] of the three chambers, (3, n) each, and the open
+    area [m2] of each inlet port to each chamber, on the grid ``theta`` [rad] (given as its bytes, to be a
+    key): geometry alone, the same for every operating point and every fitted parameter of a machine, so
+    that the runs behind a validation (a parameter step, a pressure end) take it from here (5 ms a run).
+    Returned read-only: shared by every caller."""
+    theta = np.frombuffer(theta_bytes)
+    V = np.stack([wk.chamber_volume(theta, k, e, R, B, V_extra) for k in range(3)])
+    dV = np.stack([wk.chamber_dvolume(theta, k, e, R, B) for k in range(3)])
+    A = np.stack([wk.chamber_wall_area(theta, k, e, R, B) for k in range(3)])
+    ports = tuple(tuple(wk.peripheral_port_area(theta, k, e, R, psi, port_len, port_w) for psi in psis)
+                  for k in range(3))
+    for a in (V, dV, A, *(x for row in ports for x in row)):
+        a.flags.writeable = False
+    return V, dV, A, ports
+
+
 class Wankel(Builder):
     @staticmethod
     def cycle_deg(spec) -> float:
@@ -56,9 +76,6 @@ class Wankel(Builder):
         e, R, B = g["e"], g["R"], g["B"]
         omega = omega_of(op)
         n = theta.size
-        V = np.empty((3, n))
-        dV = np.empty((3, n))
-        A = np.empty((3, n))
         paths_in, paths_ex = [], []
         psis = [g["psi_in"], g["psi_in"] + math.pi]
         timing: dict = {}
@@ -96,13 +113,12 @@ class Wankel(Builder):
             feed_CA = P.num("geometry", "port_feed_Cd") \
                 * 0.25 * math.pi * d_feed ** 2
         timing["port_feed"] = {"d_m": d_feed or None, "CA_m2": feed_CA}
+        V, dV, A, port_area = _rotor_grids(e, R, B, g["V_extra"], tuple(psis), g["port_len"], g["port_w"],
+                                           theta.tobytes())
         for k in range(3):
-            V[k] = wk.chamber_volume(theta, k, e, R, B, g["V_extra"])
-            dV[k] = wk.chamber_dvolume(theta, k, e, R, B)
-            A[k] = wk.chamber_wall_area(theta, k, e, R, B)
             CA_in = np.zeros(n)
-            for j, psi in enumerate(psis):
-                CA_port = g["Cd_in"] * wk.peripheral_port_area(theta, k, e, R, psi, g["port_len"], g["port_w"])
+            for j in range(len(psis)):
+                CA_port = g["Cd_in"] * port_area[k][j]
                 if sol_CA is not None:
                     CA_port = series_CA(CA_port, sol_CA[j])
                 if feed_CA is not None:
