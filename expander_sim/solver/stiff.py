@@ -88,10 +88,16 @@ def _w_solve(LU, piv, J, ginv, r, out, n_ctrl, b):
 
 @njit(cache=True, inline="always")
 def _keep_parts(st, flows, nodes, st_to, flows_to, nodes_to):
-    """Copy the right-hand side's parts (chamber states, path flows, node cache) into the ``_to`` arrays."""
-    st_to[:, :] = st
-    flows_to[:] = flows
-    nodes_to[:, :] = nodes
+    """Copy the right-hand side's parts (chamber states, path flows, node cache) into the ``_to`` arrays
+    (element loops: a slice assignment makes array views, reference-counted, ten times a step)."""
+    for i in range(st.shape[0]):
+        for c in range(st.shape[1]):
+            st_to[i, c] = st[i, c]
+    for j in range(flows.shape[0]):
+        flows_to[j] = flows[j]
+    for i in range(nodes.shape[0]):
+        for c in range(nodes.shape[1]):
+            nodes_to[i, c] = nodes[i, c]
 
 
 @njit(cache=True)
