@@ -2,6 +2,7 @@
 errors that name it, and number lookup in a machine file with range checks."""
 from __future__ import annotations
 
+import pickle
 import tomllib
 from pathlib import Path
 
@@ -12,10 +13,23 @@ from .locations import valves_dir
 from .schema import check_number, key_of
 
 
+# parsed files by their bytes: a machine's files are read at every run (a validation makes ~660), 1 ms a
+# parse against 10 us to read them; kept pickled, so that every caller gets a dict of its own (20 us a copy)
+_PARSED: dict[bytes, bytes] = {}
+
+
 def read_toml(path: Path, label: str) -> dict:
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
+            raw = f.read()
+        if raw in _PARSED:
+            return pickle.loads(_PARSED[raw])
+        d = tomllib.loads(raw.decode("utf-8"))
+        if len(raw) < 1 << 20:
+            if len(_PARSED) > 256:
+                _PARSED.clear()
+            _PARSED[raw] = pickle.dumps(d)
+        return d
     except FileNotFoundError as exc:
         raise InputError(label, str(path), "an existing TOML file") from exc
     except tomllib.TOMLDecodeError as exc:
