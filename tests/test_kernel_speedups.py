@@ -116,3 +116,20 @@ def test_right_hand_side_without_reference_counting_gives_the_counted_numbers():
         counted(case.fluid.table, mach, theta, y, f_on, np.empty((n, N_COL)), np.empty(k),
                 kernel.new_node_cache(mach), -1, False)
         assert np.array_equal(f_off, f_on)
+
+
+def test_memoised_wankel_grids_reach_the_kernels_as_writeable_arrays():
+    # the Wankel's chamber grids are shared read-only through a memo (machine/builders/wankel.py); a read-only
+    # array is another Numba type, and would compile every cycle kernel again for it (45 s on a fresh install)
+    from expander_sim.assemble import assemble
+    from expander_sim.solver.explicit import integrate_cycle as explicit
+    from expander_sim.solver.stiff import integrate_cycle_stiff as stiff
+
+    first = assemble(geometry="wankel", fluid="nitrogen", p_supply=10e5, rpm=600.0)
+    again = assemble(geometry="wankel", fluid="nitrogen", p_supply=8e5, rpm=300.0)
+    assert np.array_equal(first.sm.V, again.sm.V) and not again.sm.V.flags.writeable
+    for a in (again.mach.V, again.mach.dV, again.mach.A_wall):
+        assert a.flags.writeable and a.flags.c_contiguous
+    run_case(geometry="wankel", fluid="nitrogen", p_supply=10e5, rpm=600.0)
+    for dispatcher in (explicit, stiff):
+        assert all("readonly" not in str(sig) for sig in dispatcher.signatures)

@@ -114,7 +114,7 @@ class Wankel(Builder):
                 * 0.25 * math.pi * d_feed ** 2
         timing["port_feed"] = {"d_m": d_feed or None, "CA_m2": feed_CA}
         V, dV, A, port_area = _rotor_grids(e, R, B, g["V_extra"], tuple(psis), g["port_len"], g["port_w"],
-                                           theta.tobytes())
+                                           np.ascontiguousarray(theta, dtype=float).tobytes())
         for k in range(3):
             CA_in = np.zeros(n)
             for j in range(len(psis)):
