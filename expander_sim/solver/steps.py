@@ -55,8 +55,12 @@ def _record_dense(tab, mach, theta0, d_out, n_out, j_out, theta, h, y, f0, ynew,
         for i in range(ny):
             yt[i] = h00 * y[i] + h10 * h * f0[i] + h01 * ynew[i] + h11 * h * f1[i]
         rhs(tab, mach, th_o, yt, fbuf, st, flows, nodes)
-        out_st[j_out, :, :] = st
-        out_flow[j_out, :] = flows
+        # element loops: a slice assignment copies its source first (it might alias), an allocation
+        for i in range(st.shape[0]):
+            for c in range(st.shape[1]):
+                out_st[j_out, i, c] = st[i, c]
+        for j in range(flows.shape[0]):
+            out_flow[j_out, j] = flows[j]
         j_out += 1
     return j_out
 
