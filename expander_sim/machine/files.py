@@ -25,8 +25,8 @@ def read_toml(path: Path, label: str) -> dict:
         if raw in _PARSED:
             return pickle.loads(_PARSED[raw])
         d = tomllib.loads(raw.decode("utf-8"))
-        if len(raw) < 1 << 20:
-            if len(_PARSED) > 256:
+        if len(raw) < 1 << 18:  # machine and valve files are a few kB: at most 128 x 256 kB kept
+            if len(_PARSED) > 128:
                 _PARSED.clear()
             _PARSED[raw] = pickle.dumps(d)
         return d

@@ -212,9 +212,13 @@ def load_machine(name_or_path: str) -> MachineSpec:
     spec = MachineSpec(read_toml(p, "geometry"), p)
     files = tuple((f, _read_bytes(f)) for f in spec.source_files)
     if all(raw is not None for _f, raw in files):
+        try:
+            blob = pickle.dumps(spec)
+        except Exception:  # noqa: BLE001 - a spec that does not pickle is simply not kept
+            return spec
         if len(_LOADED) > 64:
             _LOADED.clear()
-        _LOADED[key] = (files, pickle.dumps(spec))
+        _LOADED[key] = (files, blob)
     return spec
 
 

@@ -1,0 +1,34 @@
+"""The per-process memos of the machine layer (machine/files.py read_toml, machine/spec.py load_machine) give what
+a fresh read gives: an edited file, or an edited valve file of a machine, is read again even at the same size
+and within the same clock tick; every caller gets a copy of its own."""
+from __future__ import annotations
+
+from expander_sim.machine import load_machine
+from expander_sim.machine.files import read_toml
+from expander_sim.machine.locations import geometries_dir, valves_dir
+
+
+def test_an_edited_toml_file_is_read_again_and_each_caller_owns_its_copy(tmp_path):
+    p = tmp_path / "x.toml"
+    p.write_text("a = 1\n[t]\nb = [1, 2]\n")
+    first = read_toml(p, "x")
+    first["t"]["b"].append(3)  # a caller's change stays its own
+    assert read_toml(p, "x") == {"a": 1, "t": {"b": [1, 2]}}
+    p.write_text("a = 2\n[t]\nb = [1, 2]\n")  # the same size, at once
+    assert read_toml(p, "x")["a"] == 2
+
+
+def test_a_machine_is_loaded_again_when_one_of_its_valve_files_changes(tmp_path):
+    valve = (valves_dir() / "solenoid.toml").read_text()
+    mine_valve = tmp_path / "my_solenoid.toml"
+    mine_valve.write_text(valve.replace("t_ms = [6.0, 8.0, 9.0]", "t_ms = [16.0, 18.0, 19.0]"))
+    machine = tmp_path / "mine.toml"
+    machine.write_text((geometries_dir() / "uniflow.toml").read_text().replace(
+        'valve_files = ["solenoid", "injector"]', 'valve_files = ["my_solenoid.toml", "injector"]'))
+    spec = load_machine(str(machine))
+    assert spec.valves["solenoid"]["delay"]["t_ms"] == [16.0, 18.0, 19.0]
+    spec.valves["solenoid"]["delay"]["t_ms"][0] = 99.0  # a caller's change stays its own
+    again = load_machine(str(machine))
+    assert again is not spec and again.valves["solenoid"]["delay"]["t_ms"] == [16.0, 18.0, 19.0]
+    mine_valve.write_text(valve.replace("t_ms = [6.0, 8.0, 9.0]", "t_ms = [26.0, 28.0, 29.0]"))  # same size
+    assert load_machine(str(machine)).valves["solenoid"]["delay"]["t_ms"] == [26.0, 28.0, 29.0]
