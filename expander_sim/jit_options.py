@@ -11,9 +11,20 @@ A kernel compiled so must not allocate (no ``np.empty``: it does not compile) no
 values known only at run time (Numba then raises "NRT required but not enabled"); it works on the arrays
 its caller allocated and holds no reference to them past its return, which is what the right-hand side
 kernels do. ``_nrt`` is Numba's own switch for this (numba/core/options.py ``DefaultOptions._nrt``; used
-in its test suite, ``tests/test_exceptions.py::test_disable_nrt``); ``tests/test_kernel_options.py``
-checks that it still takes effect.
+in its test suite, ``tests/test_exceptions.py::test_disable_nrt``); ``tests/test_kernel_speedups.py``
+checks that the kernels carry it.
 """
 from __future__ import annotations
 
-NO_REFCOUNT = {"cache": True, "_nrt": False}
+
+def _runtime_switch() -> bool:
+    """Whether this Numba has the ``_nrt`` option (a private one: a release without it gets the counted kernels,
+    slower, the same numbers, rather than an error at the first compile)."""
+    try:
+        from numba.core.options import DefaultOptions
+    except ImportError:
+        return False
+    return hasattr(DefaultOptions, "_nrt")
+
+
+NO_REFCOUNT = {"cache": True, "_nrt": False} if _runtime_switch() else {"cache": True}

@@ -88,9 +88,12 @@ def test_table_build_says_what_it_does(tmp_path, monkeypatch, capsys):
 def test_right_hand_side_kernels_run_without_reference_counting():
     # jit_options.NO_REFCOUNT: Numba's runtime switched off in every kernel called per right-hand side (half
     # of a one-chamber right-hand side was its reference counting)
+    from expander_sim.jit_options import NO_REFCOUNT
     from expander_sim.losses import correlations, wall
     from expander_sim.solver import kernel, steps, stiff
 
+    if "_nrt" not in NO_REFCOUNT:
+        pytest.skip("this Numba has no _nrt option: the kernels are compiled with reference counting")
     for fn in (kernel.rhs, kernel.rhs_part, wall.convective_h, wall.saturation, correlations.poly_ln_p,
                steps._error_norm, stiff._lu_factor, stiff._lu_solve, stiff._w_solve):
         assert fn.targetoptions.get("_nrt") is False, fn.__name__
