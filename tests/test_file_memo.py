@@ -1,8 +1,9 @@
-"""The per-process memos of the machine layer (machine/files.py read_toml, machine/spec.py load_machine) give what
-a fresh read gives: an edited file, or an edited valve file of a machine, is read again even at the same size
-and within the same clock tick; every caller gets a copy of its own."""
+"""The per-process memos of parsed files (machine/files.py read_toml) and of the transport fits
+(fluids/transport.py) give what a fresh read gives: an edited file, or an edited valve file of a machine, is read
+again even at the same size and within the same clock tick; every caller gets a copy of its own."""
 from __future__ import annotations
 
+from expander_sim.fluids.transport import transport_fit
 from expander_sim.machine import load_machine
 from expander_sim.machine.files import read_toml
 from expander_sim.machine.locations import geometries_dir, valves_dir
@@ -32,3 +33,9 @@ def test_a_machine_is_loaded_again_when_one_of_its_valve_files_changes(tmp_path)
     assert again is not spec and again.valves["solenoid"]["delay"]["t_ms"] == [16.0, 18.0, 19.0]
     mine_valve.write_text(valve.replace("t_ms = [6.0, 8.0, 9.0]", "t_ms = [26.0, 28.0, 29.0]"))  # same size
     assert load_machine(str(machine)).valves["solenoid"]["delay"]["t_ms"] == [26.0, 28.0, 29.0]
+
+
+def test_each_caller_owns_its_transport_fit():
+    first = transport_fit("nitrogen")
+    first["mu"][0] = -1.0
+    assert transport_fit("nitrogen")["mu"][0] > 0.0

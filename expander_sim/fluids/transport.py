@@ -10,6 +10,7 @@
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -71,12 +72,13 @@ def transport_fit(fluid) -> dict:
     3 % mu, 9 % k, 14 % Pr, since near-saturated vapour properties also depend on p; nitrogen 4 %).
     """
     name = _coolprop_name(fluid)
-    if name in _TRANSPORT_MEMO:  # asked for at every assembly and wall temperature tried: not the file each time
-        return _TRANSPORT_MEMO[name]
+    memo = (str(_cache_file()), name)
+    if memo in _TRANSPORT_MEMO:  # asked for at every assembly and wall temperature tried: not the file each time
+        return copy.deepcopy(_TRANSPORT_MEMO[memo])
     key = f"transport:{name}"
     cached = _load_cache().get(key)
     if cached is not None:
-        _TRANSPORT_MEMO[name] = cached
+        _TRANSPORT_MEMO[memo] = copy.deepcopy(cached)
         return cached
     import CoolProp.CoolProp as CP  # noqa: PLC0415 - only on a cold cache
 
@@ -118,11 +120,11 @@ def transport_fit(fluid) -> dict:
         out[lab] = [float(np.exp(c)), float(n)]
         out[lab + "_max_rel_err"] = err
     _store_cache(key, out)
-    _TRANSPORT_MEMO[name] = out
+    _TRANSPORT_MEMO[memo] = copy.deepcopy(out)
     return out
 
 
-_TRANSPORT_MEMO: dict[str, dict] = {}
+_TRANSPORT_MEMO: dict[tuple[str, str], dict] = {}  # by (cache file, fluid); each caller gets a copy
 
 
 def _sat_samples_fluid(fluid, p: np.ndarray):

@@ -22,8 +22,9 @@ def read_toml(path: Path, label: str) -> dict:
     try:
         with open(path, "rb") as f:
             raw = f.read()
-        if raw in _PARSED:
-            return pickle.loads(_PARSED[raw])
+        known = _PARSED.get(raw)
+        if known is not None:
+            return pickle.loads(known)
         d = tomllib.loads(raw.decode("utf-8"))
         if len(raw) < 1 << 18:  # machine and valve files are a few kB: at most 128 x 256 kB kept
             if len(_PARSED) > 128:

@@ -41,7 +41,10 @@ class FlowPathSample:
 
 @dataclass
 class SampledMachine:
-    """A machine sampled on a uniform grid ``theta`` [rad] over ``[0, cycle_rad)`` (shaft angle)."""
+    """A machine sampled on a uniform grid ``theta`` [rad] over ``[0, cycle_rad)`` (shaft angle).
+
+    Its geometry grids may be shared read-only with other samples of the same machine (the Wankel's are
+    memoised on its geometry): copy before changing them."""
 
     name: str
     inlet: str

@@ -11,7 +11,6 @@ import copy
 import hashlib
 import math
 import os
-import pickle
 from pathlib import Path
 
 import numpy as np
@@ -205,31 +204,4 @@ def load_machine(name_or_path: str) -> MachineSpec:
         p = geometries_dir() / f"{s}.toml"
         if not p.is_file():
             raise InputError("geometry", s, "one of " + ", ".join(builtin_machines()) + " or a path to a TOML file")
-    key = str(p.resolve())
-    known = _LOADED.get(key)
-    if known is not None and all(_read_bytes(f) == raw for f, raw in known[0]):
-        return pickle.loads(known[1])
-    spec = MachineSpec(read_toml(p, "geometry"), p)
-    files = tuple((f, _read_bytes(f)) for f in spec.source_files)
-    if all(raw is not None for _f, raw in files):
-        try:
-            blob = pickle.dumps(spec)
-        except Exception:  # noqa: BLE001 - a spec that does not pickle is simply not kept
-            return spec
-        if len(_LOADED) > 64:
-            _LOADED.clear()
-        _LOADED[key] = (files, blob)
-    return spec
-
-
-# Machines loaded in this process, by path: their files' bytes and the checked spec (pickled, so that every
-# caller gets its own). Loading checks the schema, the valves and a build at a nominal point (1-2 ms, at
-# every run_case of a sweep or a benchmark); the same bytes in every file give the same spec.
-_LOADED: dict[str, tuple[tuple, bytes]] = {}
-
-
-def _read_bytes(path: Path) -> bytes | None:
-    try:
-        return Path(path).read_bytes()
-    except OSError:
-        return None
+    return MachineSpec(read_toml(p, "geometry"), p)
