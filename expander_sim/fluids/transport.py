@@ -73,12 +73,18 @@ def transport_fit(fluid) -> dict:
     """
     name = _coolprop_name(fluid)
     memo = (str(_cache_file()), name)
-    if memo in _TRANSPORT_MEMO:  # asked for at every assembly and wall temperature tried: not the file each time
-        return copy.deepcopy(_TRANSPORT_MEMO[memo])
+    if memo not in _TRANSPORT_MEMO:  # asked for at every assembly and wall temperature tried: not the file each time
+        _TRANSPORT_MEMO[memo] = _transport_fit(name)
+    return copy.deepcopy(_TRANSPORT_MEMO[memo])  # each caller its own
+
+
+_TRANSPORT_MEMO: dict[tuple[str, str], dict] = {}  # by (cache file, fluid)
+
+
+def _transport_fit(name: str) -> dict:
     key = f"transport:{name}"
     cached = _load_cache().get(key)
     if cached is not None:
-        _TRANSPORT_MEMO[memo] = copy.deepcopy(cached)
         return cached
     import CoolProp.CoolProp as CP  # noqa: PLC0415 - only on a cold cache
 
@@ -120,11 +126,7 @@ def transport_fit(fluid) -> dict:
         out[lab] = [float(np.exp(c)), float(n)]
         out[lab + "_max_rel_err"] = err
     _store_cache(key, out)
-    _TRANSPORT_MEMO[memo] = copy.deepcopy(out)
     return out
-
-
-_TRANSPORT_MEMO: dict[tuple[str, str], dict] = {}  # by (cache file, fluid); each caller gets a copy
 
 
 def _sat_samples_fluid(fluid, p: np.ndarray):
