@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import gc
 import json
 import math
 import re
@@ -497,5 +498,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def entry(argv: Sequence[str] | None = None) -> int:
+    """The ``expsim`` console script: :func:`main`, then the interpreter's exit without its last collection
+    of the object graph Numba builds (its types, targets and loaded kernels): 0.4-0.6 s of every command,
+    spent freeing memory the operating system takes back at exit anyway. ``atexit`` handlers still run,
+    and objects not in a reference cycle are still finalised as the modules are torn down."""
+    code = main(argv)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    gc.freeze()
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

@@ -133,6 +133,25 @@ def test_bad_input_in_a_real_process_has_no_traceback():
     assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
+def test_console_script_exits_through_entry(capsys):
+    """The installed command and ``python -m`` both end in ``entry``: main's exit code, its output flushed,
+    the interpreter's last collection skipped (gc.freeze; undone here for the rest of the session)."""
+    import gc
+    import tomllib
+    from pathlib import Path
+
+    from expander_sim.cli import entry
+
+    scripts = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["expsim"] == "expander_sim.cli:entry"
+    try:
+        assert entry(["run", "--p", "10"]) == 2
+        assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
+    assert "p: '10' is not allowed" in capsys.readouterr().err
+
+
 @pytest.mark.slow  # every uni-flow point of the thesis, end to end, with its interval runs
 def test_validate_json_contract(capsys):
     rc, out, err = run_cli(["validate", "--json", "--machine", "uniflow"], capsys)
