@@ -158,6 +158,7 @@ def _envelope(e: float, R: float, n_phi: int, n_theta: int):
     return phis, rmin
 
 
+@lru_cache(maxsize=64)  # a pure function of two floats, asked for at every assembly
 def flank_arc_length(e: float, R: float) -> float:
     """Arc length [m] of one envelope rotor flank (apex to apex)."""
     phi, r = flank_profile(float(e), float(R))
@@ -260,6 +261,7 @@ def torque_flank(theta, p1, p2, p3, e: float, R: float, B: float, A_flank: float
                     - np.asarray(p3) * np.sin(np.pi / 3 + 2 * a))
 
 
+@lru_cache(maxsize=64)  # a pure function of two floats, asked for per chamber at every wall packing
 def mean_apex_speed_per_omega(e: float, R: float) -> float:
     """Mean speed of a Wankel apex along the housing per shaft speed [m/rad].
 

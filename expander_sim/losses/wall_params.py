@@ -197,11 +197,15 @@ def pack_machine_wall(model_name: str, fluid, sm, T_wall: float, multiplier: flo
     n = sm.n_ch
     models = np.zeros(n, dtype=np.int64)
     pars = np.zeros((n, W.N_PAR))
+    rows: dict[tuple[float, float], tuple[int, np.ndarray]] = {}  # chambers alike (a Wankel's three) packed once
     for i in range(n):
         Vi = np.asarray(sm.V[i])
+        V_min, V_swept = float(Vi.min()), float(Vi.max() - Vi.min())
         try:
-            m, row = pack_wall_params(model_name, fluid, sm.info, T_wall, multiplier,
-                                      V_min=float(Vi.min()), V_swept=float(Vi.max() - Vi.min()), **kw)
+            if (V_min, V_swept) not in rows:
+                rows[V_min, V_swept] = pack_wall_params(model_name, fluid, sm.info, T_wall, multiplier,
+                                                        V_min=V_min, V_swept=V_swept, **kw)
+            m, row = rows[V_min, V_swept]
         except InputError as e:
             if e.field != "heat-model" or n == 1:
                 raise
