@@ -85,6 +85,9 @@ class Result:
     convergence_reason: str | None = None
     # None, or why the exhaust figures (h_exhaust_J_kg, T_exhaust_K, exhaust_quality) are None
     exhaust_note: str | None = None
+    # the highest chamber pressure at the converged cycle's accepted steps [Pa] (GT-POWER's peak cylinder
+    # pressure; the thesis's p-V figures say whether a chamber filled to the supply)
+    p_peak_Pa: float | None = None
     traces: Traces | None = None
 
     def to_dict(self) -> dict:
@@ -212,5 +215,6 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
         conservation_energy_rel=res.conservation_energy_rel, displacement_m3=disp, n_chambers=sm.n_ch,
         cycle_deg=math.degrees(cyc), timing=sm.timing, n_rhs=res.n_rhs, solver_method=res.method,
         wall_time_s=wall_time_s, **loss_figures(res, case), T_wall_K=T_wall, heat_model=case.heat_model, **balance,
+        p_peak_Pa=float(res.p_peak_Pa) if math.isfinite(res.p_peak_Pa) else None,
         traces=_traces(res, case) if traces and res.states is not None else None,
     )

@@ -54,6 +54,9 @@ def test_run_json_contract_and_traces(capsys):
     torque = work / (2 * math.pi)
     assert torque == pytest.approx(r["torque_indicated_Nm"], rel=1e-2)
     assert theta.size == p.size
+    # the peak chamber pressure is the traces' highest (taken at the steps, the traces on a 1 deg grid)
+    assert r["p_peak_Pa"] == pytest.approx(p.max(), rel=5e-3)
+    assert r["p_peak_Pa"] < r["p_supply_Pa"]
 
 
 def test_sweep_writes_csv_rows(capsys, tmp_path):
