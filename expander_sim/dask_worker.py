@@ -3,10 +3,8 @@
 A worker started with it imports expsim and loads the cycle kernels from the Numba disk cache (compiling
 them on a fresh install) when it starts, instead of on the first point it is sent: without it the first
 sweep sent to a new cluster waits ~1-1.5 s per worker for that (imports, Numba's start-up, the kernels),
-which a local pool does not pay (its workers are forked from a caller that has loaded them). An expsim command
-that connects sends every worker :func:`dask_setup` as a task at once (``Executor``), so that a worker
-started without the preload loads while the command starts up; later sweeps find the workers loaded either
-way. The answers do not depend on it.
+which a local pool does not pay (its workers are forked from a caller that has loaded them). Later sweeps
+find the workers loaded either way. The answers do not depend on it.
 """
 from __future__ import annotations
 
