@@ -8,9 +8,8 @@ from __future__ import annotations
 import hashlib
 import os
 import time
-from contextlib import nullcontext
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Callable, Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
@@ -24,9 +23,6 @@ from .parameter import check_range, is_number
 from .result import Result, make_result
 from .solver.driver import CycleResult, SolverSettings, WarmStart, solve_cycles
 from .solver.first_run import start_background_compile
-
-if TYPE_CHECKING:
-    from .executor import Executor
 
 __all__ = ["LOSS_NAMES", "Result", "RunState", "case_digest", "parse_losses", "run_case", "run_case_near",
            "run_case_state", "sweep"]
@@ -257,7 +253,7 @@ _RUN_ONLY = ("traces", "settings", "progress", "T_ambient", "start")
 
 def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None = None,
           progress: Callable[[int, dict | SolverError], None] | None = None, errors: str = "raise",
-          executor: Executor | None = None, **common) -> Iterator[dict | SolverError]:
+          **common) -> Iterator[dict | SolverError]:
     """Run :func:`run_case` for each dict of ``cases`` (merged over ``common``), yielding the results in
     the order of ``cases``.
 
@@ -265,23 +261,18 @@ def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None 
     :mod:`expander_sim.executor`); the results are the same bit for bit either way. ``progress(i, result)``
     is called as each point finishes, in completion order (to store or count it at once). A point whose
     solver fails raises its :class:`SolverError` (``errors="raise"``) or yields it in its place
-    (``errors="yield"``). ``executor``: an open :class:`~expander_sim.executor.Executor` to run them on
-    instead of one of ``jobs`` and ``scheduler`` (a caller that opened it early, its cluster's workers
-    loading the kernels meanwhile).
+    (``errors="yield"``).
     """
     if errors not in ("raise", "yield"):
         raise InputError("errors", errors, "raise or yield")
     from .executor import Executor
 
     kws = [{**common, **c} for c in cases]
-    if executor is not None and (jobs is not None or scheduler is not None):
-        raise InputError("executor", executor.kind, "an executor or jobs/scheduler, not both")
-    if (executor.kind != "dask" if executor is not None else scheduler is None) and kws:
+    if scheduler is None and kws:
         kws = _with_loaded_machines(kws)
         _prepare_pool(kws)
     fluids = sorted({str(kw.get("fluid", "steam")) for kw in kws})
-    with (nullcontext(executor) if executor is not None else
-          Executor(jobs=jobs, scheduler=scheduler, fluids=fluids)) as ex:
+    with Executor(jobs=jobs, scheduler=scheduler, fluids=fluids) as ex:
         for r in ex.imap(_sweep_point, kws, on_done=progress):
             if isinstance(r, SolverError) and errors == "raise":
                 raise r

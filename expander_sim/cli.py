@@ -185,8 +185,12 @@ def _sweep_row(kw: dict, r) -> dict:
 
 
 def cmd_sweep(a: argparse.Namespace) -> int:
+    from .api import sweep
+    from .assemble import check_conditions
     from .machine import RPM_RANGE, load_machine
     from .parameter import check_range
+    from .progress import Progress
+    from .sweep_store import SweepStore, case_key
 
     base = _case_kwargs(a)
     fluids = a.fluid or ["steam"]
@@ -195,25 +199,12 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     speeds = _speeds(a, spec)
     for s in speeds:
         check_range("rpm", s, *RPM_RANGE, unit="rpm")
-    from .executor import Executor, check_jobs, check_scheduler
+    from .executor import check_jobs, check_scheduler
 
     if a.scheduler is not None:  # before the table's header goes out
         check_scheduler(a.scheduler)
     else:
         check_jobs(a.jobs)
-    # opened before the checks below: a cluster's workers load the kernels while this process starts
-    with Executor(jobs=a.jobs, scheduler=a.scheduler, fluids=sorted(set(fluids))) as ex:
-        return _sweep_on(a, ex, base, fluids, pressures, spec, speeds)
-
-
-def _sweep_on(a: argparse.Namespace, ex, base: dict, fluids: list[str], pressures: list[float], spec,
-              speeds: list[float]) -> int:
-    """The rest of :func:`cmd_sweep`, its points run on the open executor ``ex``."""
-    from .api import sweep
-    from .assemble import check_conditions
-    from .progress import Progress
-    from .sweep_store import SweepStore, case_key
-
     # every point's conditions before any point runs, where the grid has several: a bad one would otherwise stop
     # the sweep midway, after the good ones ran (one fluid at one pressure fails on its first point: no check
     # needed, and none made, since checking it here first costs the headline sweep ~5 % of its time)
@@ -251,7 +242,8 @@ def _sweep_on(a: argparse.Namespace, ex, base: dict, fluids: list[str], pressure
         if store is None:
             w = csv.DictWriter(sys.stdout, fieldnames=columns, extrasaction="ignore")
             w.writeheader()
-        for j, r in enumerate(sweep([grid[i] for i in todo], executor=ex, progress=finished, errors="yield")):
+        for j, r in enumerate(sweep([grid[i] for i in todo], jobs=a.jobs, scheduler=a.scheduler,
+                                    progress=finished, errors="yield")):
             failures += isinstance(r, SolverError)
             if w is not None:  # stdout: rows in the sweep's order as soon as their predecessors are done
                 w.writerow(_sweep_row(grid[todo[j]], r))

@@ -134,15 +134,9 @@ class Executor:
         self.jobs = check_jobs(jobs)
         self._pool: ProcessPoolExecutor | None = None
         self._client = None
-        self._warm: list = []  # the workers' kernel loads (dask futures): kept until close, never waited for
         self._fluids = tuple(sorted(set(fluids)))
 
     def __enter__(self) -> "Executor":
-        if self.scheduler:
-            # connected now, not at the first map, and each worker set loading the kernels at once: a new
-            # cluster's workers load them while this process does its own start-up (its checks, its tables)
-            self._connect()
-            self._warm_workers()
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -162,8 +156,6 @@ class Executor:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
         if self._client is not None:
-            self._client.cancel(self._warm)  # a worker that never ran its load (one that left) leaves no task
-            self._warm = []
             self._client.close()
             self._client = None
 
@@ -226,33 +218,18 @@ class Executor:
             for f in futs:
                 f.cancel()
 
-    def _connect(self) -> None:
-        if self._client is not None:
-            return
+    def _dask_completed(self, fn: Callable, args: list) -> Iterator[tuple[int, Any]]:
         try:
-            from distributed import Client
+            from distributed import Client, as_completed
         except ImportError:
             raise InputError("scheduler", self.scheduler, "dask.distributed installed: "
                              "pip install 'expander_sim[cluster]'") from None
-        try:
-            self._client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-        except (OSError, TimeoutError, ValueError) as e:
-            raise InputError("scheduler", self.scheduler,
-                             f"the address of a running dask scheduler ({e})") from None
-
-    def _warm_workers(self) -> None:
-        """One kernel load sent to each worker the scheduler knows, not waited for: a worker started without
-        the preload (:mod:`expander_sim.dask_worker`) does it before its first point instead of within it,
-        and a preloaded one returns at once. The points queue behind it; their answers do not depend on it."""
-        from .dask_worker import dask_setup
-
-        workers = list(self._client.scheduler_info().get("workers", {}))
-        self._warm = [self._client.submit(dask_setup, workers=[w], allow_other_workers=False, pure=False)
-                      for w in workers]
-
-    def _dask_completed(self, fn: Callable, args: list) -> Iterator[tuple[int, Any]]:
-        self._connect()
-        from distributed import as_completed
+        if self._client is None:
+            try:
+                self._client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+            except (OSError, TimeoutError, ValueError) as e:
+                raise InputError("scheduler", self.scheduler,
+                                 f"the address of a running dask scheduler ({e})") from None
         # pure=False: every point is computed, never deduplicated by dask's own task keys
         futs = self._client.map(_call, [fn] * len(args), args, pure=False)
         index = {f.key: i for i, f in enumerate(futs)}

@@ -62,27 +62,6 @@ def test_a_preloaded_worker_has_the_kernels_before_its_first_point(tmp_path, cap
     assert _rows(remote) == _rows(local)
 
 
-@pytest.mark.slow  # real worker processes
-def test_a_cold_worker_loads_the_kernels_when_an_executor_connects_before_any_point():
-    import time
-
-    from expander_sim.executor import Executor
-
-    kernels_loaded = lambda: (  # noqa: E731  (sent by value, see above)
-        "expander_sim.api" in __import__("sys").modules
-        and bool(__import__("expander_sim.solver.stiff", fromlist=["x"]).integrate_cycle_stiff.overloads))
-    with _local_cluster(n_workers=1) as c:  # no preload: the worker starts without expsim
-        with distributed.Client(c.scheduler_address) as client:
-            assert list(client.run(kernels_loaded).values()) == [False]
-            with Executor(scheduler=c.scheduler_address):
-                deadline = time.monotonic() + 120
-                while not all(client.run(kernels_loaded).values()) and time.monotonic() < deadline:
-                    time.sleep(0.2)
-                assert list(client.run(kernels_loaded).values()) == [True]
-            # closed: nothing of it left on the scheduler
-            assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
-
-
 @pytest.mark.slow  # an end-to-end run (real processes or a full study)
 def test_sweep_through_a_local_cluster_matches_one_process(cluster, tmp_path, capsys):
     local, remote = tmp_path / "local.csv", tmp_path / "dask.csv"
