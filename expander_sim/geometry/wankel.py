@@ -158,10 +158,14 @@ def _envelope(e: float, R: float, n_phi: int, n_theta: int):
     return phis, rmin
 
 
-@lru_cache(maxsize=64)  # a pure function of two floats, asked for at every assembly
 def flank_arc_length(e: float, R: float) -> float:
     """Arc length [m] of one envelope rotor flank (apex to apex)."""
-    phi, r = flank_profile(float(e), float(R))
+    return _flank_arc_length(float(e), float(R))
+
+
+@lru_cache(maxsize=64)  # a pure function of two floats, asked for at every assembly
+def _flank_arc_length(e: float, R: float) -> float:
+    phi, r = flank_profile(e, R)
     dr = np.gradient(r, phi)
     f = np.sqrt(r * r + dr * dr)
     return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(phi)))
@@ -261,7 +265,6 @@ def torque_flank(theta, p1, p2, p3, e: float, R: float, B: float, A_flank: float
                     - np.asarray(p3) * np.sin(np.pi / 3 + 2 * a))
 
 
-@lru_cache(maxsize=64)  # a pure function of two floats, asked for per chamber at every wall packing
 def mean_apex_speed_per_omega(e: float, R: float) -> float:
     """Mean speed of a Wankel apex along the housing per shaft speed [m/rad].
 
@@ -269,5 +272,10 @@ def mean_apex_speed_per_omega(e: float, R: float) -> float:
     |dP/dt| = (omega/3) sqrt(9 e^2 + R^2 + 6 e R cos 2b), averaged over beta (equal to the housing
     perimeter / 6 pi to round-off).
     """
+    return _mean_apex_speed_per_omega(float(e), float(R))
+
+
+@lru_cache(maxsize=64)  # a pure function of two floats, asked for at every wall packing
+def _mean_apex_speed_per_omega(e: float, R: float) -> float:
     b = np.linspace(0.0, np.pi, 2001)
     return float(np.mean(np.sqrt(9 * e * e + R * R + 6 * e * R * np.cos(2 * b))[:-1]) / 3.0)
