@@ -20,7 +20,8 @@ from .geometry.info import MachineKind
 from .losses.friction import FRICTION_PARAMS
 from .losses.leakage import LEAKAGE_PARAMS, leakage_paths
 from .losses.wall import N_PAR
-from .losses.wall_params import HEAT_PARAMS, WALL_PARAMS, check_model, default_model, default_wall_temperature, pack_machine_wall
+from .losses.wall_params import (HEAT_PARAMS, WALL_PARAMS, check_model, default_model, default_wall_temperature,
+                                 pack_machine_wall, rows_at_wall_temperature)
 from .machine import FlowPathSample, MachineSpec, OperatingPoint, SampledMachine, load_machine
 from .machine.builders import BUILDERS
 from .machine.builders.counterflow import ExhaustTimedPoint
@@ -246,10 +247,9 @@ def _operating_point(spec: MachineSpec, exhaust_open_deg: float | None, exhaust_
 
 
 def with_wall(case: Case, T_w: float) -> MachineArrays:
-    """The case's kernel arrays with the wall rows packed at wall temperature T_w [K]."""
-    hm, hpar = _wall_rows(case.enabled, case.heat_model, case.fluid, case.sm, T_w, case.heat_values)
-    return case.mach._replace(heat_model=np.ascontiguousarray(hm, dtype=np.int64),
-                              heat_par=np.ascontiguousarray(hpar, dtype=float))
+    """The case's kernel arrays with the wall rows at wall temperature T_w [K] (as packed at T_w)."""
+    return case.mach._replace(heat_par=rows_at_wall_temperature(case.mach.heat_model, case.mach.heat_par,
+                                                                case.fluid, T_w))
 
 
 def has_friction(case: Case) -> bool:

@@ -142,7 +142,7 @@ def exhaust_temperature(fl, p: float, h: float, phase: str) -> float | None:
     T_lo = float(np.asarray(fl.T_sat(p))) + 1e-6 if phase == "superheated" else 1.01 * float(lim["T_sat_min"])
 
     def f(T: float) -> float:
-        return float(np.asarray(fl.state_pT(p, T)["h"])) - h
+        return fl.h_pT(p, T) - h
 
     try:
         return float(brentq(f, T_lo, float(lim["T_max"]), xtol=1e-6))

@@ -39,3 +39,48 @@ def test_each_caller_owns_its_transport_fit():
     first = transport_fit("nitrogen")
     first["mu"][0] = -1.0
     assert transport_fit("nitrogen")["mu"][0] > 0.0
+
+
+def _uniflow_copy(tmp_path, name: str, edit=lambda s: s):
+    p = tmp_path / f"{name}.toml"
+    p.write_text(edit((geometries_dir() / "uniflow.toml").read_text().replace('name = "uniflow"', f'name = "{name}"')))
+    return p
+
+
+def test_a_machine_file_is_checked_once_per_content_and_again_when_it_changes(tmp_path, monkeypatch):
+    import expander_sim.machine.spec as spec_mod
+
+    calls = []
+    real = spec_mod.check_machine_file
+    monkeypatch.setattr(spec_mod, "check_machine_file", lambda label, data: (calls.append(label), real(label, data)))
+    p = _uniflow_copy(tmp_path, "memo_probe_a")
+    load_machine(str(p))
+    load_machine(str(p))
+    assert len(calls) == 1  # the same data: its checks passed already
+    p.write_text(p.read_text().replace("bore_mm = { value = 18.0", "bore_mm = { value = 18.1"))
+    assert load_machine(str(p)).data["geometry"]["bore_mm"]["value"] == 18.1
+    assert len(calls) == 2  # edited: checked again
+
+
+def test_a_file_that_passed_its_checks_and_is_then_broken_fails_at_its_next_load(tmp_path):
+    import pytest
+
+    from expander_sim.errors import InputError
+
+    p = _uniflow_copy(tmp_path, "memo_probe_b")
+    load_machine(str(p))
+    p.write_text(p.read_text().replace("bore_mm = { value = 18.0", "bore_mm = { value = -18.0"))
+    with pytest.raises(InputError, match="bore_mm"):
+        load_machine(str(p))
+    with pytest.raises(InputError, match="bore_mm"):  # a failed check is not remembered as passed
+        load_machine(str(p))
+    # a valve file beside the machine, accepted once, then broken in a way only its own check sees
+    valve = (valves_dir() / "solenoid.toml").read_text()
+    mine_valve = tmp_path / "my_solenoid.toml"
+    mine_valve.write_text(valve)
+    q = _uniflow_copy(tmp_path, "memo_probe_c", lambda s: s.replace(
+        'valve_files = ["solenoid", "injector"]', 'valve_files = ["my_solenoid.toml", "injector"]'))
+    load_machine(str(q))
+    mine_valve.write_text(valve.replace("t_ms = [6.0, 8.0, 9.0]", "t_ms = [6.0, -8.0, 9.0]"))
+    with pytest.raises(InputError, match="delay"):
+        load_machine(str(q))

@@ -106,3 +106,18 @@ def test_input_error_crosses_a_process_boundary():
     assert type(back) is InputError
     assert (back.field, back.value, back.allowed) == (e.field, e.value, e.allowed)
     assert str(back) == str(e)
+
+
+def test_h_pT_is_state_pT_enthalpy_and_refuses_what_state_pT_refuses():
+    import numpy as np
+    import pytest
+
+    from expander_sim.errors import InputError
+    from expander_sim.fluids import get_fluid
+
+    for name, states in (("steam", [(1.2e5, 400.0), (10e5, 520.0)]), ("nitrogen", [(1e5, 300.0), (15e5, 250.0)])):
+        fl = get_fluid(name)
+        for p, T in states:
+            assert fl.h_pT(p, T) == float(np.asarray(fl.state_pT(p, T)["h"]))
+    with pytest.raises(InputError, match=r"state \(p, T\)"):
+        get_fluid("steam").h_pT(10e5, 400.0)  # liquid at 10 bar

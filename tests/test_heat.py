@@ -28,7 +28,7 @@ from expander_sim.fluids.transport import liquid_enthalpy, saturation_fit, trans
 from expander_sim.geometry.info import MachineInfo, MachineKind
 from expander_sim.losses import correlations as C
 from expander_sim.losses import wall as W
-from expander_sim.losses.wall_params import MODEL_CONSTANTS, WALL_PARAMS, pack_wall_params
+from expander_sim.losses.wall_params import MODEL_CONSTANTS, WALL_PARAMS, pack_wall_params, rows_at_wall_temperature
 from expander_sim.solver.driver import SolverSettings, solve_cycles
 from expander_sim.solver.kernel import MachineArrays
 from factories import PISTON_V0, PISTON_VD, machine_arrays, piston_volume
@@ -310,3 +310,26 @@ def test_losses_off_is_bit_identical_to_loss_free_solver():
     assert r0.m_in_kg == r1.m_in_kg == r2.m_in_kg
     assert np.array_equal(r0.y_end, r2.y_end)
     assert r2.heat_J[0] == 0.0
+
+
+@pytest.mark.parametrize("geometry,fluid,inlet,losses", [
+    ("wankel", "steam", "solenoid", "all"), ("uniflow", "steam", "solenoid", "all"),
+    ("uniflow", "nitrogen", "solenoid", "all"), ("counterflow", "steam", None, "all"),
+    ("uniflow", "steam", "solenoid", "condensation"), ("uniflow", "steam", "solenoid", "leakage")])
+def test_rows_moved_to_another_wall_temperature_are_the_rows_packed_there(geometry, fluid, inlet, losses):
+    # the wall balance moves a case's rows to each temperature it tries (assemble.with_wall) instead of packing
+    # them again: every number must be what packing at that temperature gives
+    from expander_sim.assemble import assemble
+
+    for T_a, T_b in ((393.15, 431.7), (303.15, 288.0)):
+        base = assemble(geometry=geometry, fluid=fluid, inlet=inlet, rpm=300.0, T_wall=T_a, losses=losses)
+        there = assemble(geometry=geometry, fluid=fluid, inlet=inlet, rpm=300.0, T_wall=T_b, losses=losses)
+        moved = rows_at_wall_temperature(base.mach.heat_model, base.mach.heat_par, base.fluid, T_b)
+        assert np.array_equal(base.mach.heat_model, there.mach.heat_model)
+        assert np.array_equal(moved, there.mach.heat_par)
+        assert not np.shares_memory(moved, base.mach.heat_par)
+    if losses == "leakage":  # no wall model: nothing depends on the wall, nothing to check (as packing)
+        assert not base.mach.heat_par.any()
+        return
+    with pytest.raises(InputError, match="T-wall"):
+        rows_at_wall_temperature(base.mach.heat_model, base.mach.heat_par, base.fluid, -1.0)

@@ -223,6 +223,15 @@ class Fluid:
         self._check(stat, "state (p, T)", ("p", "T"), (pp, TT))
         return {k: out[q].reshape(shape) for q, k in enumerate(("rho", "u", "h", "s"))}
 
+    def h_pT(self, p: float, T: float) -> float:
+        """Enthalpy [J/kg] of one single-phase state (p [Pa], T [K]): :meth:`state_pT`'s, without its array
+        handling (a root search in T calls it a dozen times). Raises InputError as state_pT does."""
+        pp, TT = np.array([p], dtype=float), np.array([T], dtype=float)
+        out, stat = _state_pT_vec(self.table, pp, TT)
+        if stat[0]:
+            self._check(stat, "state (p, T)", ("p", "T"), (pp, TT))
+        return float(out[2, 0])
+
     def T_single_phase_min(self, p: float) -> float:
         """Lowest single-phase (vapour or gas) temperature [K] of the table at pressure p [Pa] (the dew
         line, or in gas-mode tables above the tabulated dome the isentrope through its top): the bound

@@ -137,7 +137,6 @@ def pack_wall_params(model_name: str, fluid, info: MachineInfo, T_wall: float, m
         return model, par
     check_range("T-wall", T_wall, 0.0, unit="K", lo_open=True)
     WALL_PARAMS["multiplier"].check("calibration.heat_multiplier", multiplier, allow_zero=True)
-    par[W.P_TW] = T_wall
     par[W.P_MULT] = multiplier
     consts = _constants(name, constants)
     if model == W.MODEL_CONSTANT_H:
@@ -183,11 +182,34 @@ def pack_wall_params(model_name: str, fluid, info: MachineInfo, T_wall: float, m
         par[W.P_HE] = he
         par[W.P_TAU_E] = math.radians(te)
         par[W.P_TAU_D] = math.radians(td)
-        par[W.P_HFILM] = liquid_enthalpy(fluid, T_wall)
         par[W.P_LNP_LO], par[W.P_LNP_HI] = fit["lnp_range"]
         par[W.P_TSAT:W.P_TSAT + W.N_FIT] = fit["inv_T_sat"]
         par[W.P_HV:W.P_HV + W.N_FIT] = fit["h_v"]
+    _set_wall_temperature(par, T_wall, liquid_enthalpy(fluid, T_wall) if cond else 0.0)
     return model, par
+
+
+def _set_wall_temperature(par: np.ndarray, T_wall: float, h_film: float) -> None:
+    """The entries of a row that depend on the wall temperature T_wall [K]: T_wall itself and, where the row
+    condenses, the film's enthalpy h_film [J/kg] (saturated liquid at T_wall)."""
+    par[W.P_TW] = T_wall
+    if par[W.P_COND] == 1.0:
+        par[W.P_HFILM] = h_film
+
+
+def rows_at_wall_temperature(heat_model: np.ndarray, heat_par: np.ndarray, fluid, T_wall: float) -> np.ndarray:
+    """Rows of :func:`pack_machine_wall` moved to another wall temperature T_wall [K], the same numbers as
+    packing them again at T_wall: a wall balance tries a temperature at every cycle, and the rest of a row
+    (transport fits, saturation fits, the model's constants) does not depend on it."""
+    out = np.array(heat_par, dtype=float)  # a copy: the case's own rows stay as they were packed
+    live = np.asarray(heat_model) != W.MODEL_NONE
+    if not live.any():
+        return out
+    check_range("T-wall", T_wall, 0.0, unit="K", lo_open=True)
+    h_film = liquid_enthalpy(fluid, T_wall) if np.any(out[live, W.P_COND] == 1.0) else 0.0
+    for i in np.flatnonzero(live):
+        _set_wall_temperature(out[i], T_wall, h_film)
+    return out
 
 
 def pack_machine_wall(model_name: str, fluid, sm, T_wall: float, multiplier: float = 1.0,

@@ -2,9 +2,11 @@
 errors that name it, and number lookup in a machine file with range checks."""
 from __future__ import annotations
 
+import hashlib
 import pickle
 import tomllib
 from pathlib import Path
+from typing import Callable
 
 from ..errors import InputError
 from ..parameter import Parameter, check_range
@@ -16,6 +18,29 @@ from .schema import check_number, key_of
 # parsed files by their bytes: a machine's files are read at every run (a validation makes ~660), 1 ms a
 # parse against 10 us to read them; kept pickled, so that every caller gets a dict of its own (20 us a copy)
 _PARSED: dict[bytes, bytes] = {}
+
+
+# the checks a file's data has passed, by that data: the same data under the same name passes the same checks,
+# so a machine loaded again (each run_case by name) skips its schema and nominal-point checks, 1-3 ms of a 4-50
+# ms case. The spec is still built from whatever files each load resolves; only a repeated check is skipped.
+_PASSED: set[bytes] = set()
+
+
+def check_once(what: str, label: str, inputs: tuple, check: Callable[[], None]) -> None:
+    """Run the check ``what``, ``check()`` (which raises on bad data), unless it has passed before on equal
+    ``inputs``: everything it reads, with ``label``, the name its messages and rules use. Inputs that do not
+    pickle are checked every time."""
+    try:
+        key = hashlib.sha256(pickle.dumps((what, label, inputs), protocol=5)).digest()
+    except Exception:  # noqa: BLE001 - an object pickle refuses: no memo, the check runs
+        check()
+        return
+    if key in _PASSED:
+        return
+    check()
+    if len(_PASSED) >= 1024:
+        _PASSED.clear()
+    _PASSED.add(key)
 
 
 def read_toml(path: Path, label: str) -> dict:
@@ -117,6 +142,7 @@ def load_valve_file(name: str, here: Path, where: str = "valve_files") -> dict:
     if c is None:
         raise InputError(where, name, f"a valve in {valves_dir()} or a path to a valve TOML")
     d = read_toml(c, f"valve file {name}")
-    check_valve_file(valve_label(c), d)
+    label = valve_label(c)
+    check_once("valve file", label, (d,), lambda: check_valve_file(label, d))
     d.setdefault("name", Path(name).stem)
     return d

@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import InputError
 from ..parameter import Parameter, check_range, is_number
 from .builders import BUILDERS
-from .files import FileNumbers, calibration_entry, find_valve_file, load_valve_file, read_toml, valve_label
+from .files import FileNumbers, calibration_entry, check_once, find_valve_file, load_valve_file, read_toml, valve_label
 from .locations import geometries_dir, timings_dir
 from .sampled import OperatingPoint, SampledMachine
 from .file_check import check_machine_file
@@ -37,7 +37,8 @@ class MachineSpec:
         self.path = Path(path)
         self.label = self.path.name
         self.data = data
-        check_machine_file(self.label, data)  # the schema (machine/schema.py), before anything reads it
+        # the schema (machine/schema.py), before anything reads it
+        check_once("machine file", self.label, (data,), lambda: check_machine_file(self.label, data))
         self.name = str(data.get("name", self.path.stem))
         self.type = data["type"]
         self.inlets = list(data["inlets"])
@@ -48,8 +49,10 @@ class MachineSpec:
         for name, d in (data.get("calibration") or {}).items():
             self.calibration[name] = calibration_entry(self.label, name, d)
         self._builder = BUILDERS[self.type]
-        # build once at a nominal point so that a bad file fails at load time, not at the first run
-        self._builder.check(self)
+        # build once at a nominal point so that a bad file fails at load time, not at the first run (what the
+        # build reads: the data, its valves and the timing tables, cached per process by their directory)
+        check_once("nominal build", self.label, (self.type, data, self.valves, str(timings_dir())),
+                   lambda: self._builder.check(self))
 
     # valves referenced by the machine: their calibration parameters become the machine's, prefixed
     def _load_valves(self) -> None:
