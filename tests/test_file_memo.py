@@ -84,3 +84,32 @@ def test_a_file_that_passed_its_checks_and_is_then_broken_fails_at_its_next_load
     mine_valve.write_text(valve.replace("t_ms = [6.0, 8.0, 9.0]", "t_ms = [6.0, -8.0, 9.0]"))
     with pytest.raises(InputError, match="delay"):
         load_machine(str(q))
+
+
+def test_a_machine_whose_timing_table_went_missing_fails_as_at_its_first_load(tmp_path, monkeypatch):
+    # the schema check reads whether the named timing tables exist (in the data root of now): a table renamed
+    # away, or a data root without it, fails the next load as it would have failed the first
+    import shutil
+
+    import pytest
+
+    from expander_sim.errors import InputError
+    from expander_sim.paths import data_root
+
+    root = tmp_path / "data"
+    for d in ("geometries", "valves"):
+        shutil.copytree(data_root() / d, root / d)
+    monkeypatch.setenv("EXPSIM_DATA", str(root))
+    load_machine("uniflow")
+    csv = root / "valves" / "timings" / "uniflow_solenoid.csv"
+    csv.rename(csv.with_suffix(".bak"))
+    with pytest.raises(InputError, match="timing_tables.solenoid"):
+        load_machine("uniflow")
+    csv.with_suffix(".bak").rename(csv)
+    load_machine("uniflow")
+    other = tmp_path / "other"
+    shutil.copytree(root, other)
+    (other / "valves" / "timings" / "uniflow_solenoid.csv").unlink()
+    monkeypatch.setenv("EXPSIM_DATA", str(other))
+    with pytest.raises(InputError, match="timing_tables.solenoid"):
+        load_machine("uniflow")

@@ -32,12 +32,13 @@ def check_once(what: str, label: str, inputs: tuple, check: Callable[[], None]) 
     pickle are checked every time."""
     try:
         key = hashlib.sha256(pickle.dumps((what, label, inputs), protocol=5)).digest()
-    except Exception:  # noqa: BLE001 - an object pickle refuses: no memo, the check runs
-        check()
-        return
-    if key in _PASSED:
+    except Exception:  # noqa: BLE001 - an object pickle refuses: no memo, the check runs (below, not in here,
+        key = None     # so that its error does not carry the pickling one as its context)
+    if key is not None and key in _PASSED:
         return
     check()
+    if key is None:
+        return
     if len(_PASSED) >= 1024:
         _PASSED.clear()
     _PASSED.add(key)

@@ -37,8 +37,10 @@ class MachineSpec:
         self.path = Path(path)
         self.label = self.path.name
         self.data = data
-        # the schema (machine/schema.py), before anything reads it
-        check_once("machine file", self.label, (data,), lambda: check_machine_file(self.label, data))
+        # the schema (machine/schema.py), before anything reads it; besides the data it reads whether the timing
+        # tables the file names exist, in the data root of now
+        tables = _timing_files(data)
+        check_once("machine file", self.label, (data, tables), lambda: check_machine_file(self.label, data))
         self.name = str(data.get("name", self.path.stem))
         self.type = data["type"]
         self.inlets = list(data["inlets"])
@@ -51,8 +53,7 @@ class MachineSpec:
         self._builder = BUILDERS[self.type]
         # build once at a nominal point so that a bad file fails at load time, not at the first run (what the
         # build reads: the data, its valves and the timing tables, cached per process by their directory)
-        check_once("nominal build", self.label, (self.type, data, self.valves, str(timings_dir())),
-                   lambda: self._builder.check(self))
+        check_once("nominal build", self.label, (data, self.valves, tables), lambda: self._builder.check(self))
 
     # valves referenced by the machine: their calibration parameters become the machine's, prefixed
     def _load_valves(self) -> None:
@@ -188,6 +189,15 @@ class MachineSpec:
 
     def __repr__(self) -> str:
         return f"MachineSpec({self.name!r}, type={self.type!r}, inlets={self.inlets}, path={str(self.path)!r})"
+
+
+def _timing_files(data: dict) -> tuple:
+    """The timing tables a machine file names, each with whether its CSV exists, and their directory (the data
+    root's): what its checks read from the disk besides the file itself."""
+    where = timings_dir()
+    named = (data.get("timing_tables") if isinstance(data, dict) else None) or {}
+    names = sorted({v for v in named.values() if isinstance(v, str)}) if isinstance(named, dict) else []
+    return str(where), tuple((v, (where / f"{v}.csv").is_file()) for v in names)
 
 
 def builtin_machines() -> list[str]:
