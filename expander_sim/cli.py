@@ -173,11 +173,33 @@ def _cell(v) -> str:
     return v
 
 
-def _sweep_row(kw: dict, r) -> dict:
-    """A sweep result (or the SolverError of its point) as a CSV row of formatted cells."""
+# the cells of a sweep row that hold numbers (empty where a failed point has none) and the one that holds a flag
+_SWEEP_NUMBERS = [c for c in SWEEP_COLUMNS if c not in ("geometry", "inlet", "fluid", "converged", "convergence_reason")]
+
+
+def _sweep_row_problem(row: dict) -> str | None:
+    """What a sweep table's row read back on resume has that `_sweep_row` never writes, or None."""
+    for c in _SWEEP_NUMBERS:
+        v = row.get(c) or ""
+        if v:
+            try:
+                ok = math.isfinite(float(v))
+            except ValueError:
+                ok = False
+            if not ok:
+                return f"{c} {v!r} is not a finite number"
+    if row.get("converged") not in ("True", "False"):
+        return f"converged {row.get('converged')!r} is not True or False"
+    return None
+
+
+def _sweep_row(kw: dict, r, inlet: str = "", fluid: str = "") -> dict:
+    """A sweep result (or the SolverError of its point) as a CSV row of formatted cells; ``inlet`` and
+    ``fluid`` name a failed point's as a result row does (the machine's inlet, the fluid's CoolProp name)."""
     if isinstance(r, SolverError):  # one bad point must not lose the others
-        return {"geometry": kw["geometry"], "fluid": kw["fluid"], "p_supply_bar": _cell(kw["p_supply"] / 1e5),
-                "rpm": _cell(kw["rpm"]), "converged": False, "error": str(r)}
+        return {"geometry": kw["geometry"], "inlet": kw.get("inlet") or inlet, "fluid": fluid or kw["fluid"],
+                "p_supply_bar": _cell(kw["p_supply"] / 1e5), "rpm": _cell(kw["rpm"]), "converged": False,
+                "error": str(r)}
     row = dict(r)
     row["p_supply_bar"] = r["p_supply_Pa"] / 1e5
     row["p_exhaust_bar"] = r["p_exhaust_Pa"] / 1e5
@@ -187,6 +209,7 @@ def _sweep_row(kw: dict, r) -> dict:
 def cmd_sweep(a: argparse.Namespace) -> int:
     from .api import sweep
     from .assemble import check_conditions
+    from .fluids import get_fluid
     from .machine import RPM_RANGE, load_machine
     from .parameter import check_range
     from .progress import Progress
@@ -226,15 +249,20 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         raise InputError("out", a.out, "a file path (leave --out out to print the table)")
     if a.out:
         check_output_path("out", a.out)
-    store = SweepStore(a.out, columns) if a.out else None
+    store = SweepStore(a.out, columns, _sweep_row_problem) if a.out else None
     todo = [i for i, k in enumerate(keys) if store is None or k not in store]
     failures = 0
     bar = Progress(len(grid), "sweep", quiet=a.quiet, initial=len(grid) - len(todo))
 
+    inlet = a.inlet or spec.default_inlet()
+
+    def row_of(kw: dict, r) -> dict:
+        return _sweep_row(kw, r, inlet, get_fluid(kw["fluid"]).name if isinstance(r, SolverError) else "")
+
     def finished(j: int, r) -> None:  # completion order: stored at once, before earlier points are done
         kw = grid[todo[j]]
         if store is not None:
-            store.append(keys[todo[j]], _sweep_row(kw, r))
+            store.append(keys[todo[j]], row_of(kw, r))
         bar.update(f"{kw['fluid']} {kw['p_supply'] / 1e5:g} bar {kw['rpm']:g} rpm")
 
     try:
@@ -244,13 +272,19 @@ def cmd_sweep(a: argparse.Namespace) -> int:
             w.writeheader()
         for j, r in enumerate(sweep([grid[i] for i in todo], jobs=a.jobs, scheduler=a.scheduler,
                                     progress=finished, errors="yield")):
-            failures += isinstance(r, SolverError)
+            if isinstance(r, SolverError):
+                failures += 1
+                kw = grid[todo[j]]
+                bar.note(f"expsim: warning: point {kw['fluid']} {kw['p_supply'] / 1e5:g} bar {kw['rpm']:g} rpm "
+                         f"failed (its row carries the error): {r}")
             if w is not None:  # stdout: rows in the sweep's order as soon as their predecessors are done
-                w.writerow(_sweep_row(grid[todo[j]], r))
+                w.writerow(row_of(grid[todo[j]], r))
                 sys.stdout.flush()
         if store is not None:
             store.finish(keys)
             failures = sum(1 for k in keys if store.rows[k].get("error"))
+        if failures:
+            bar.note(f"expsim: warning: {failures} of {len(keys)} points failed")
     finally:
         bar.close()
         if store is not None:
@@ -269,7 +303,10 @@ def _speeds(a: argparse.Namespace, spec) -> list[float]:
 
 def _parse_sizes(text: str) -> list[float]:
     """``4.3cc,0.1l,1l`` -> swept volumes [m3] (per chamber)."""
-    sizes = [parse_quantity(t.strip(), "volume", "sizes") for t in str(text).split(",") if t.strip()]
+    items = [t.strip() for t in str(text).split(",")]
+    if not all(items):  # "4.3cc,,1l": a size left out by a slip, refused as sweep --rpm refuses "100,,200"
+        raise InputError("sizes", text, "a comma list of swept volumes > 0, e.g. 4.3cc,0.1l,0.5l (no empty item)")
+    sizes = [parse_quantity(t, "volume", "sizes") for t in items]
     if not sizes or any(not v > 0 for v in sizes):
         raise InputError("sizes", text, "a comma list of swept volumes > 0, e.g. 4.3cc,0.1l,0.5l")
     return sizes
@@ -370,6 +407,10 @@ def cmd_scale(a: argparse.Namespace) -> int:
         records = study.run_study(tasks, jobs=a.jobs, scheduler=a.scheduler, progress=finished)
     finally:
         bar.close()
+    for r in records:  # one line per point whose figures rest on an unsettled run (they are reported anyway)
+        if not r.get("error") and not r.get("converged"):
+            sys.stderr.write(f"expsim: warning: {r['size_m3'] * 1e6:g} cc {r['fluid']} {r['rpm']:g} rpm: not converged: "
+                             f"{r.get('convergence_reason')}\n")
     if a.out:
         with open(a.out, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=study.CSV_COLUMNS, extrasaction="ignore")

@@ -9,6 +9,7 @@ refits a cross-validation keeps (validation/checkpoint.py).
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 from typing import Callable
 
@@ -41,21 +42,38 @@ class AppendLog:
                  field: str = "file"):
         self.path = Path(path)
         try:
-            text = self.path.read_text() if self.path.exists() else ""
+            mode = os.stat(self.path).st_mode
+        except FileNotFoundError:
+            mode = None
+        except OSError as e:
+            raise InputError(field, str(path), f"a file this user can read and write ({e.strerror})") from None
+        if mode is not None and not stat.S_ISREG(mode):
+            # a device, a pipe or a directory: reading it as a table could block, or never end (/dev/zero)
+            raise InputError(field, str(path), "a regular file: a new path or a file written by expsim")
+        try:
+            text = self.path.read_text() if mode is not None else ""
         except UnicodeDecodeError as e:
             raise InputError(field, str(path), f"a new file or a text file written by expsim (byte {e.start} is not "
                              "UTF-8)") from None
+        except OSError as e:
+            raise InputError(field, str(path), f"a file this user can read and write ({e.strerror})") from None
         cut = text[text.rfind("\n") + 1:]
         whole = text[: len(text) - len(cut)]
         ours(whole, cut)
         if cut:
             # a line cut by a crash mid-write: drop it (its work is simply done again)
-            with open(self.path, "r+") as f:
-                f.truncate(len(whole.encode()))
-                f.flush()
-                os.fsync(f.fileno())
+            try:
+                with open(self.path, "r+") as f:
+                    f.truncate(len(whole.encode()))
+                    f.flush()
+                    os.fsync(f.fileno())
+            except OSError as e:
+                raise InputError(field, str(path), f"a file this user can write ({e.strerror})") from None
         self.text = whole
-        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        except OSError as e:  # a directory that takes no new files (/proc), a read-only file system, no permission
+            raise InputError(field, str(path), f"a file this user can write ({e.strerror})") from None
 
     def write(self, text: str) -> None:
         """Append ``text`` (whole lines) with one system call, then fsync."""

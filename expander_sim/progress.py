@@ -37,6 +37,14 @@ class Progress:
                 self._bar.set_postfix_str(label, refresh=False)
             self._bar.update(1)
 
+    def note(self, line: str) -> None:
+        """Write one line to the stream, above the bar while it shows (a warning about one point, say)."""
+        if self._bar is not None:
+            self._bar.write(line, file=self.stream)
+        else:
+            self.stream.write(line + "\n")
+            self.stream.flush()
+
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()

@@ -13,7 +13,7 @@ import csv
 import io
 import os
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 from .durable import AppendLog, fsync_dir
 from .errors import InputError
@@ -42,10 +42,12 @@ def _line(columns: list[str], row: dict) -> str:
 class SweepStore:
     """The rows of one CSV file, keyed by ``case_key``; open it, :meth:`append` rows, :meth:`finish`."""
 
-    def __init__(self, path: str | os.PathLike, columns: list[str]):
+    def __init__(self, path: str | os.PathLike, columns: list[str],
+                 check_row: Callable[[dict], str | None] = lambda row: None):
         self.path = Path(path)
         self.columns = list(columns) if KEY_COLUMN in columns else list(columns) + [KEY_COLUMN]
         self.rows: dict[str, dict] = {}   # key -> row as read back (strings), first occurrence wins
+        self._check_row = check_row       # what is wrong with a row read back (an edited cell), or None
         self._open()
 
     def _open(self) -> None:
@@ -59,9 +61,18 @@ class SweepStore:
         self._log = AppendLog(self.path, ours, "out")
         text = self._log.text
         if text:
-            for row in csv.DictReader(io.StringIO(text)):
+            reader = csv.DictReader(io.StringIO(text))
+            for row in reader:
                 key = row.get(KEY_COLUMN)
                 if key and key != KEY_COLUMN and key not in self.rows:  # a header line repeated is not a row
+                    # a finished row is kept as it stands: one this sweep could not have written is refused,
+                    # not carried into the table as a result
+                    wrong = self._check_row(row) if None not in row and None not in row.values() else \
+                        "not as many cells as columns"
+                    if wrong:
+                        self._log.close()
+                        raise InputError("out", str(self.path), f"a table written by this `expsim sweep` (line "
+                                         f"{reader.line_num}: {wrong}; remove that line to run its point again)")
                     self.rows[key] = row
         else:
             self._log.write(header)

@@ -53,7 +53,10 @@ def parse_quantity(text: str | float | int, kind: str, field: str) -> float:
     if unit not in table:
         raise InputError(field, text, allowed)
     factor, offset = table[unit]
-    return value * factor + offset
+    si = value * factor + offset
+    if not math.isfinite(si):  # 1e400bar: a float overflows to inf, which no range check below reads as a typo
+        raise InputError(field, text, f"a finite number with a unit ({', '.join(u for u in table if u)})")
+    return si
 
 
 MAX_RANGE_POINTS = 100_000  # a range beyond this is a typo (a step in the wrong unit), not a study

@@ -10,9 +10,10 @@ from .executor import add_executor_args
 from .progress import add_quiet_arg
 
 
-def _add_targets(p, what: str) -> None:
-    """``--targets`` of validate and calibrate (validation/calibrate.py TARGETS, fit_points)."""
-    p.add_argument("--targets", choices=["table", "measured", "combined"], default="table",
+def _add_targets(p, what: str, default: str | None = "table") -> None:
+    """``--targets`` of validate and calibrate (validation/calibrate.py TARGETS, fit_points); validate's
+    default is None so that the flag given without --cross can be refused (it applies "table" there)."""
+    p.add_argument("--targets", choices=["table", "measured", "combined"], default=default,
                    help=f"{what}: the table's torque (default), the p-V torque (indicated) and the transducer "
                         "reading (brake, where the motored friction is known), or both readings of the indicated "
                         "work weighted by their agreement (combined)")
@@ -27,11 +28,11 @@ def add_commands(sub) -> None:
                    help="record today's misses in validation_data/known_misses.csv (keeps the causes written)")
     v.add_argument("--cross", action="store_true",
                    help="cross-validation: each 10 bar series predicted by a fit that left it out")
-    v.add_argument("--max-evals", type=int, default=20,
+    v.add_argument("--max-evals", type=int, default=None,
                    help="objective evaluations of each --cross refit (default 20, a quick look; the joint refits "
                         "of validation_data/joint_fit.toml stop on their tolerance after about 140, ~3.5 min each "
                         "on 2 cores)")
-    _add_targets(v, "torque targets of the --cross refits")
+    _add_targets(v, "torque targets of the --cross refits", default=None)
     v.add_argument("--in-sample", action="store_true",
                    help="with --cross: one refit per pair on all its series predicts them all (the reference)")
     v.add_argument("--fit-fluid", default=None, metavar="FLUID",
@@ -133,6 +134,12 @@ def cmd_validate(a: argparse.Namespace) -> int:
         raise InputError("checkpoint", a.checkpoint, "a file of a --cross run (it has no meaning without --cross)")
     if a.in_sample:
         raise InputError("in-sample", True, "a --cross run (it has no meaning without --cross)")
+    if a.max_evals is not None:
+        raise InputError("max-evals", a.max_evals, "a budget of a --cross run's refits (it has no meaning without "
+                         "--cross)")
+    if a.targets is not None:
+        raise InputError("targets", a.targets, "the targets of a --cross run's refits (it has no meaning without "
+                         "--cross)")
     if a.plots:
         check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
     check_machines(a.machine)
@@ -175,6 +182,8 @@ def cmd_cross(a: argparse.Namespace) -> int:
     from .validation import compare
     from .validation.cross import cross_records, cross_summary
 
+    a.max_evals = 20 if a.max_evals is None else a.max_evals
+    a.targets = a.targets or "table"
     if a.max_evals < 1:
         raise InputError("max-evals", a.max_evals, "an integer >= 1")
     if a.fit_fluid is not None:

@@ -309,3 +309,16 @@ def test_a_sweep_refuses_its_jobs_before_printing_its_header(capsys):
     rc, out, err = run_cli(["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "300", "--jobs", "999"],
                            capsys)
     assert rc == 2 and out == "" and "jobs" in _one_line(err)
+
+
+@pytest.mark.parametrize("args,field", [
+    (["run", "--p", "1e400bar"], "p"), (["run", "--rpm", "1e400"], "rpm"),
+    (["scale", "--geometry", "uniflow", "--sizes", "1e400l"], "sizes"),
+    (["scale", "--geometry", "uniflow", "--sizes", "4.3cc,,1l"], "sizes"),
+    (["validate", "--max-evals", "5"], "max-evals"), (["validate", "--targets", "measured"], "targets"),
+])
+def test_a_flag_that_would_be_read_wrong_or_ignored_is_one_error_naming_it(args, field, capsys):
+    # an overflow to inf, an empty list item dropped, a --cross flag on a run that has no refits
+    rc, out, err = run_cli(args, capsys)
+    assert rc == 2 and out == ""
+    assert err.startswith(f"expsim: error: {field}: ") and len(err.strip().splitlines()) == 1, err

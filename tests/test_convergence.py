@@ -121,3 +121,29 @@ def test_review_example_is_refused_in_user_terms(losses, T, field, capsys):
                "--T", T, "--p-exhaust", "5bar", "--T-wall", "444.6K", "--losses", losses, "--json"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and err[0].startswith(f"expsim: error: {field}: "), err
+
+
+def test_a_failed_sweep_point_says_so_on_stderr_and_its_row_names_it_as_a_result_row_does(tmp_path, capsys):
+    # 10000 rpm: the uni-flow's friction heat puts its wall above the wall model's range (a SolverError of the
+    # point, not of the sweep); the other point runs, the exit is 3, and stderr says which point failed and why
+    out = tmp_path / "t.csv"
+    rc = main(["sweep", "--geometry", "uniflow", "--p", "10bar", "--rpm", "300,10000", "--jobs", "1",
+               "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    assert rc == 3 and len(rows) == 2
+    good, bad = rows
+    assert good["error"] == "" and bad["error"].startswith("wall balance: no root") and "--T-wall" in bad["error"]
+    assert (bad["inlet"], bad["fluid"]) == (good["inlet"], good["fluid"]) == ("solenoid", "Water")
+    assert err[0].startswith("expsim: warning: point steam 10 bar 10000 rpm failed") and bad["error"] in err[0]
+    assert err[-1] == "expsim: warning: 1 of 2 points failed"
+
+
+def test_a_slowly_settling_traced_cycle_is_settled_again_rather_than_reported_unbalanced():
+    # loss-free (no damping): the recorded cycles at the tighter steps drifted for 5 tries, 1.3e-5 mass residual,
+    # and the run said not converged where the untraced run converged; settled once more, they balance
+    r = api.run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=3600.0, losses="none", traces=True)
+    _honest(r)
+    assert r.converged and r.traces is not None
+    plain = api.run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=3600.0, losses="none")
+    assert r.torque_indicated_Nm == pytest.approx(plain.torque_indicated_Nm, rel=1e-3)

@@ -113,3 +113,19 @@ def test_a_machine_whose_timing_table_went_missing_fails_as_at_its_first_load(tm
     monkeypatch.setenv("EXPSIM_DATA", str(other))
     with pytest.raises(InputError, match="timing_tables.solenoid"):
         load_machine("uniflow")
+
+
+def test_a_byte_order_mark_is_not_data_and_an_unreadable_file_is_one_error(tmp_path):
+    import os
+
+    import pytest
+
+    from expander_sim.errors import InputError
+
+    plain = (geometries_dir() / "pdsim_piston.toml").read_bytes()
+    p = tmp_path / "bom.toml"
+    p.write_bytes(b"\xef\xbb\xbf" + plain)
+    assert read_toml(p, "geometry") == read_toml(geometries_dir() / "pdsim_piston.toml", "geometry")
+    if os.path.exists("/proc/self/mem"):  # a file that opens but cannot be read (EIO)
+        with pytest.raises(InputError, match="a readable TOML file"):
+            read_toml("/proc/self/mem", "geometry")

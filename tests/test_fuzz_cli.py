@@ -280,11 +280,12 @@ def test_no_net_flow_is_not_converged_and_has_no_exhaust_state():
 
 @pytest.mark.parametrize("flag", ["open", "close"])
 def test_valve_timing_overflow_has_a_finite_range(flag):
-    """Found by the fuzz: 1e400 parses as inf, and the range it was refused against read [-inf, inf]."""
+    """Found by the fuzz: 1e400 parses as inf, and the range it was refused against read [-inf, inf]. Since the
+    twentieth session the parser itself refuses a value that overflows, echoing what was typed."""
     case = {"geometry": "uniflow", "fluid": "air", "p": "190kPa", "rpm": "3000", flag: "1e400"}
     res = _cli(case)
     assert F.check_cli(case, res) is None and res[0] == 2, res
-    assert res[2].startswith(f"expsim: error: {flag}: inf is not allowed; expected a finite number in [-360, 360]")
+    assert res[2].startswith(f"expsim: error: {flag}: '1e400' is not allowed; expected a finite number with a unit")
 
 
 @pytest.mark.parametrize("flag", ["open", "close"])

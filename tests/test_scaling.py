@@ -262,3 +262,19 @@ def test_pv_areas_and_blow_through_on_a_synthetic_trace():
     assert thr == pytest.approx((2e5 + 4e5) * 1e-6 * d)
     assert rec == pytest.approx((1e5 + 2e5) * 1e-6 * d)
     assert blow_through_fraction(r, [(0, 0)], [(1, 0)]) == pytest.approx(0.5)
+
+
+def test_a_study_record_says_why_it_is_not_converged(monkeypatch):
+    # a record not converged (here: its loss breakdown's runs cut short) carries the reason, and the command says so
+    from expander_sim.scaling import study
+
+    real = study.loss_breakdown
+
+    def short(kw, r0):
+        b = real(kw, r0)
+        return {**b, "converged_breakdown": False, "breakdown_reason": "loss breakdown, leak-free run: test"}
+
+    monkeypatch.setattr(study, "loss_breakdown", short)
+    rec = study.run_point(study.plan(load_machine("pdsim_piston"), [20e-6], ["nitrogen"], [5e5], [3600.0])[0])
+    assert rec["converged"] is False and rec["convergence_reason"] == "loss breakdown, leak-free run: test"
+    assert "convergence_reason" in study.CSV_COLUMNS

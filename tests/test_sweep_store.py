@@ -100,3 +100,50 @@ def test_a_repeated_header_line_is_not_a_row(tmp_path):
     s = SweepStore(path, ["rpm", "torque"])
     assert list(s.rows) == ["k1"]
     s.close()
+
+
+@pytest.mark.parametrize("path", ["/dev/null", "/dev/zero", "/dev/full"])
+def test_a_device_is_refused_before_it_is_read(path):
+    # read as a table, /dev/zero never ends (a sweep with --out /dev/full filled the memory); /dev/null takes no fsync
+    import os
+
+    if not os.path.exists(path):
+        pytest.skip(f"no {path} here")
+    with pytest.raises(InputError, match="a regular file"):
+        SweepStore(path, COLS)
+
+
+def test_a_path_that_cannot_be_created_is_one_input_error(tmp_path):
+    import os
+
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        if os.access(locked, os.W_OK):  # root writes anywhere: take a path no one can create instead
+            target = "/proc/expsim_no_such_file.csv" if os.path.isdir("/proc/self") else None
+            if target is None:
+                pytest.skip("no unwritable directory here")
+        else:
+            target = locked / "t.csv"
+        with pytest.raises(InputError, match="a file this user can write"):
+            SweepStore(target, COLS)
+    finally:
+        locked.chmod(0o700)
+
+
+@pytest.mark.parametrize("cell,words", [("nan", "not a finite number"), ("abc", "not a finite number"),
+                                        ("1.5,extra", "not as many cells")])
+def test_a_row_edited_into_something_a_sweep_never_writes_is_refused(tmp_path, cell, words):
+    from expander_sim.cli import _sweep_row_problem
+
+    cols = ["rpm", "torque_indicated_Nm", "converged"]
+    path = tmp_path / "t.csv"
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,True,k1\n200,{cell},True,k2\n")
+    with pytest.raises(InputError, match=f"line 3: .*{words}"):
+        SweepStore(path, cols, _sweep_row_problem)
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,banana,k1\n")
+    with pytest.raises(InputError, match="line 2: converged 'banana'"):
+        SweepStore(path, cols, _sweep_row_problem)
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,,False,k1\n")  # a failed point's row: no torque
+    assert "k1" in SweepStore(path, cols, _sweep_row_problem)

@@ -223,8 +223,10 @@ class SecantRoot:
             # would have its film above the fluid's tables, or water's critical point)
             at_edge = (Tn > self.T_hi and self.T_hi >= WALL_T_MAX_K) or (Tn < self.T_lo and self.T_lo <= WALL_T_MIN_K)
             if self.widen >= 4 or at_edge:
+                side = ("hotter than" if rb > 0 else "colder than") + f" {self.T_hi if rb > 0 else self.T_lo:.1f} K"
                 raise NoWallRoot(f"wall balance: no root between {self.T_lo:.1f} and {self.T_hi:.1f} K "
-                                  f"(residual {rb:+.2f} W at {Tb:.1f} K)")
+                                  f"(residual {rb:+.2f} W at {Tb:.1f} K: the wall's heat balance would put it "
+                                  f"{side}, outside the wall model's range; impose a wall temperature with --T-wall)")
             self.widen += 1
             self.T_lo = max(self.T_lo - 50.0 * (Tn < self.T_lo), WALL_T_MIN_K)
             self.T_hi = min(self.T_hi + 50.0 * (Tn > self.T_hi), WALL_T_MAX_K)

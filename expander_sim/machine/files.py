@@ -51,7 +51,7 @@ def read_toml(path: Path, label: str) -> dict:
         known = _PARSED.get(raw)
         if known is not None:
             return pickle.loads(known)
-        d = tomllib.loads(raw.decode("utf-8"))
+        d = tomllib.loads(raw.decode("utf-8-sig"))  # a byte-order mark (some Windows editors write one) is not data
         if len(raw) < 1 << 18:  # machine and valve files are a few kB: at most 128 x 256 kB kept
             if len(_PARSED) > 128:
                 _PARSED.clear()
@@ -63,7 +63,7 @@ def read_toml(path: Path, label: str) -> dict:
         raise InputError(label, str(path), f"valid TOML ({str(exc).splitlines()[0]})") from exc
     except UnicodeDecodeError as exc:
         raise InputError(label, str(path), f"a UTF-8 text file (TOML; byte {exc.start} is not UTF-8)") from None
-    except (IsADirectoryError, PermissionError) as exc:
+    except OSError as exc:  # a directory, no permission, a file that cannot be read (/proc/self/mem)
         raise InputError(label, str(path), f"a readable TOML file ({exc.strerror})") from None
 
 

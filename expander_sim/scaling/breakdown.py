@@ -145,4 +145,7 @@ def loss_breakdown(case_kw: dict, r0: dict) -> dict:
             "isentropic_power_W": ps0, "closure": eta_b0 + sum(fr.values()),
             "eta_indicated_no_leakage": eta_i1, "eta_indicated_ideal_gas_path": eta_i2,
             "blow_through_mass_fraction": blow,
-            "converged_breakdown": bool(r1["converged"] and r2["converged"])}
+            "converged_breakdown": bool(r1["converged"] and r2["converged"]),
+            "breakdown_reason": "; ".join(f"loss breakdown, {what} run: {r['convergence_reason']}"
+                                          for what, r in (("leak-free", r1), ("loss-free ideal-path", r2))
+                                          if not r["converged"]) or None}

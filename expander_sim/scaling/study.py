@@ -20,7 +20,7 @@ RECORD_KEYS = [
     "torque_indicated_Nm", "torque_friction_Nm", "torque_brake_Nm", "power_indicated_W", "power_brake_W",
     "specific_power_W_cc", "mass_flow_kg_s", "filling_factor", "isentropic_efficiency",
     "isentropic_efficiency_brake", "open_deg", "close_deg", "exhaust_open_deg", "exhaust_close_deg", "timing",
-    "evaluations", "converged",
+    "evaluations", "converged", "convergence_reason",
     "loss_closure", "blow_through_mass_fraction", "error",
 ]
 
@@ -111,19 +111,25 @@ def run_point(task: dict) -> dict:
             opt = optimise_timing(spec, kw["fluid"], kw["p_supply"], kw["rpm"], objective=task["objective"],
                                   max_evaluations=task.get("max_evaluations", 30), **rest)
             r, evals, conv, how = opt.result, opt.evaluations, opt.converged, f"optimised ({opt.optimiser})"
+            why = None if conv else (r.get("convergence_reason") or f"the timing optimiser ({opt.optimiser}) did not "
+                                     f"converge in {evals} evaluations")
             kw.update({k: getattr(opt, k) for k in opt.variables})   # the breakdown runs the same timing
             kw["inlet"] = opt.inlet
         else:
             r, evals, how = run_case(**kw).to_dict(), 1, "thesis table or --open/--close"
             conv = bool(r["converged"])
+            why = r.get("convergence_reason")
         rec = _record(task, r, spec.name)
-        rec.update(timing=how, evaluations=evals, converged=conv and rec["converged"], error=None)
+        rec.update(timing=how, evaluations=evals, converged=conv and rec["converged"], error=None,
+                   convergence_reason=None if conv and rec["converged"] else why or r.get("convergence_reason"))
         if set(r["losses"]) == {"heat", "condensation", "leakage", "friction"}:
             b = loss_breakdown(kw, r)
             rec["loss_fractions"] = b["loss_fractions"]
             rec["loss_closure"] = b["closure"]
             rec["blow_through_mass_fraction"] = b["blow_through_mass_fraction"]
-            rec["converged"] = rec["converged"] and b["converged_breakdown"]
+            if not b["converged_breakdown"]:  # its fractions rest on runs that did not settle: the record says so
+                rec["converged"] = False
+                rec["convergence_reason"] = "; ".join(x for x in (rec["convergence_reason"], b["breakdown_reason"]) if x)
         else:   # the breakdown is defined from the all-losses point
             rec["loss_fractions"] = {k: None for k in LOSS_KEYS}
             rec["loss_closure"] = None

@@ -191,6 +191,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     cycles = 0
     final = False
     recorded = 0
+    resettled = False  # the recorded cycles drifted and the run settled again once (traces only)
     stiff = settings.method == "stiff"
     budget = 10**12 if settings.method == "explicit" else int(settings.auto_rhs_per_deg * np.degrees(mach.cycle))
     anderson = _Anderson(reference_scales(mach, rho_ref, e_ref), lay)
@@ -284,8 +285,16 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             # (a pdsim_piston R134a case: 3e-5 mass, 3e-4 energy), so the cycle that converged may have
             # been a quiet one; if the recorded one is not balanced, record the next (a few times)
             recorded += 1
-            if balanced or recorded >= settings.recorded_tries or turns >= settings.max_cycles:
+            if balanced or turns >= settings.max_cycles:
                 break
+            if recorded >= settings.recorded_tries:
+                if resettled:
+                    break
+                # the recorded cycles still drift: a slowly settling case (a loss-free machine has no damping)
+                # whose fixed point moved with the tighter steps. Settle again at this tightness, once, then
+                # record from there
+                final, recorded, resettled, converged, prev = False, 0, True, False, None
+                anderson.reset()
             continue
         if prev is not None:
             dw = _rel_change(figs, prev, "work_J")
@@ -299,8 +308,9 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             final = True  # one more cycle from the settled state (not an Anderson proposal), recorded
             # more tightly: the settled state is balanced within the cycle-to-cycle noise of the step
             # control, which can be above tol_mass / tol_energy; tighter steps let the recorded cycles
-            # settle below it within a few tries
-            tighten /= 10.0
+            # settle below it within a few tries (settled again at that tightness, not tighter still)
+            if not resettled:
+                tighten /= 10.0
             continue
         if not converged and windows % (settings.stall_cycles * per_cycle) == 0:
             # still not settled: the step-to-step noise of the tolerance is above the convergence
