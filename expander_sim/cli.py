@@ -81,7 +81,21 @@ def _case_kwargs(a: argparse.Namespace) -> dict:
         kw["open_deg"] = parse_quantity(a.open, "angle", "open")
     if a.close is not None:
         kw["close_deg"] = parse_quantity(a.close, "angle", "close")
+    _warn_unused(a)
     return kw
+
+
+def _warn_unused(a: argparse.Namespace) -> None:
+    """One stderr line for a wall flag the chosen losses never read (the run goes on: it is what was asked)."""
+    from .assemble import parse_losses
+
+    on = parse_losses(a.losses)
+    if a.heat_model is not None and not on & {"heat", "condensation"}:
+        sys.stderr.write(f"expsim: warning: --heat-model {a.heat_model} has no effect with --losses {a.losses} "
+                         "(no wall heat transfer)\n")
+    if a.T_wall is not None and not on & {"heat", "condensation", "friction"}:
+        sys.stderr.write(f"expsim: warning: --T-wall {a.T_wall} has no effect with --losses {a.losses} (no wall "
+                         "heat transfer, no friction)\n")
 
 
 def _add_exhaust_args(p: argparse.ArgumentParser) -> None:

@@ -322,3 +322,16 @@ def test_a_flag_that_would_be_read_wrong_or_ignored_is_one_error_naming_it(args,
     rc, out, err = run_cli(args, capsys)
     assert rc == 2 and out == ""
     assert err.startswith(f"expsim: error: {field}: ") and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_wall_flag_the_losses_never_read_is_a_warning(capsys):
+    rc, out, err = run_cli(["run", "--geometry", "pdsim_piston", "--fluid", "nitrogen", "--p", "5bar",
+                            "--rpm", "3600", "--losses", "none", "--heat-model", "adair", "--T-wall", "300K",
+                            "--json"], capsys)
+    assert rc == 0 and json.loads(out)["converged"] is True
+    assert err.splitlines() == [
+        "expsim: warning: --heat-model adair has no effect with --losses none (no wall heat transfer)",
+        "expsim: warning: --T-wall 300K has no effect with --losses none (no wall heat transfer, no friction)"]
+    rc, out, err = run_cli(["run", "--geometry", "pdsim_piston", "--fluid", "nitrogen", "--p", "5bar",
+                            "--rpm", "3600", "--losses", "heat", "--T-wall", "300K", "--json"], capsys)
+    assert rc == 0 and err == ""

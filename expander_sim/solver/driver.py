@@ -380,8 +380,10 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
                 "states only: a wall above the saturation temperature (--T-wall), or a higher --rpm, "
                 "condenses less")
     elif min(p.min(), p_on.min()) < 1.1 * tab.p_lo:
-        hint = ("the chamber pressure falls below the table's lowest pressure (for CO2 just above its triple "
-                "point), by over-expansion or condensation on a cold wall: a higher --p, a fuller filling "
+        hint = ("the chamber pressure falls below the table's lowest pressure"
+                + (" (a fluid whose triple point lies above 2 bar, as CO2's at 5.2 bar, cannot expand below it)"
+                   if tab.p_lo > 2e5 else "")
+                + ", by over-expansion or condensation on a cold wall: a higher --p, a fuller filling "
                 "(lower --rpm) or a warmer --T-wall keeps it higher")
     elif max(p.max(), p_on.max()) > 0.9 * tab.p_hi:
         hint = "the machine compresses the fluid above the table's highest pressure: lower --p or --p-exhaust"
