@@ -81,12 +81,12 @@ def _case_kwargs(a: argparse.Namespace) -> dict:
         kw["open_deg"] = parse_quantity(a.open, "angle", "open")
     if a.close is not None:
         kw["close_deg"] = parse_quantity(a.close, "angle", "close")
-    _warn_unused(a)
     return kw
 
 
 def _warn_unused(a: argparse.Namespace) -> None:
-    """One stderr line for a wall flag the chosen losses never read (the run goes on: it is what was asked)."""
+    """One stderr line for a wall flag the chosen losses never read: after the command's work, so that a bad
+    input elsewhere still gets its one line (the figures stand: they are what was asked for)."""
     from .assemble import parse_losses
 
     on = parse_losses(a.losses)
@@ -172,6 +172,7 @@ def cmd_run(a: argparse.Namespace) -> int:
     kw.update(_exhaust_kwargs(a))
     r = run_case(traces=a.traces, **kw).to_dict()
     _warn(r)
+    _warn_unused(a)
     if a.json:
         print(json.dumps(_clean(r), default=_json_default))
     else:
@@ -299,6 +300,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
             failures = sum(1 for k in keys if store.rows[k].get("error"))
         if failures:
             bar.note(f"expsim: warning: {failures} of {len(keys)} points failed")
+        _warn_unused(a)
     finally:
         bar.close()
         if store is not None:
@@ -346,6 +348,7 @@ def cmd_optimise(a: argparse.Namespace) -> int:
                           max_evaluations=a.max_evaluations, flat_deg=a.flatness, start=start,
                           exhaust=not a.inlet_only, exhaust_start=None if a.inlet_only else exhaust_start,
                           jobs=a.jobs, scheduler=a.scheduler, **(ex if a.inlet_only else {}), **kw)
+    _warn_unused(a)
     d = opt.to_dict()
     d.pop("result")
     if a.json:
@@ -421,6 +424,7 @@ def cmd_scale(a: argparse.Namespace) -> int:
         records = study.run_study(tasks, jobs=a.jobs, scheduler=a.scheduler, progress=finished)
     finally:
         bar.close()
+    _warn_unused(a)
     for r in records:  # one line per point whose figures rest on an unsettled run (they are reported anyway)
         if not r.get("error") and not r.get("converged"):
             sys.stderr.write(f"expsim: warning: {r['size_m3'] * 1e6:g} cc {r['fluid']} {r['rpm']:g} rpm: not converged: "
