@@ -189,7 +189,8 @@ def _cell(v) -> str:
 
 
 # the cells of a sweep row that hold numbers (empty where a failed point has none) and the one that holds a flag
-_SWEEP_NUMBERS = [c for c in SWEEP_COLUMNS if c not in ("geometry", "inlet", "fluid", "converged", "convergence_reason")]
+_SWEEP_TEXT = ("geometry", "inlet", "fluid", "converged", "convergence_reason")
+_SWEEP_NUMBERS = [c for c in SWEEP_COLUMNS if c not in _SWEEP_TEXT]
 
 
 def _sweep_row_problem(row: dict) -> str | None:
@@ -212,7 +213,7 @@ def _sweep_row(kw: dict, r, inlet: str = "", fluid: str = "") -> dict:
     """A sweep result (or the SolverError of its point) as a CSV row of formatted cells; ``inlet`` and
     ``fluid`` name a failed point's as a result row does (the machine's inlet, the fluid's CoolProp name)."""
     if isinstance(r, SolverError):  # one bad point must not lose the others
-        return {"geometry": kw["geometry"], "inlet": kw.get("inlet") or inlet, "fluid": fluid or kw["fluid"],
+        return {"geometry": kw["geometry"], "inlet": inlet or kw.get("inlet") or "", "fluid": fluid or kw["fluid"],
                 "p_supply_bar": _cell(kw["p_supply"] / 1e5), "rpm": _cell(kw["rpm"]), "converged": False,
                 "error": str(r)}
     row = dict(r)
@@ -224,7 +225,7 @@ def _sweep_row(kw: dict, r, inlet: str = "", fluid: str = "") -> dict:
 def cmd_sweep(a: argparse.Namespace) -> int:
     from .api import sweep
     from .assemble import check_conditions
-    from .fluids import get_fluid
+    from .fluids import resolve_name
     from .machine import RPM_RANGE, load_machine
     from .parameter import check_range
     from .progress import Progress
@@ -272,7 +273,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     inlet = a.inlet or spec.default_inlet()
 
     def row_of(kw: dict, r) -> dict:
-        return _sweep_row(kw, r, inlet, get_fluid(kw["fluid"]).name if isinstance(r, SolverError) else "")
+        return _sweep_row(kw, r, inlet, resolve_name(kw["fluid"]) if isinstance(r, SolverError) else "")
 
     def finished(j: int, r) -> None:  # completion order: stored at once, before earlier points are done
         kw = grid[todo[j]]
@@ -300,11 +301,11 @@ def cmd_sweep(a: argparse.Namespace) -> int:
             failures = sum(1 for k in keys if store.rows[k].get("error"))
         if failures:
             bar.note(f"expsim: warning: {failures} of {len(keys)} points failed")
-        _warn_unused(a)
     finally:
         bar.close()
         if store is not None:
             store.close()
+    _warn_unused(a)  # after the bar, which would redraw over it
     return 0 if failures == 0 else 3
 
 
@@ -427,8 +428,8 @@ def cmd_scale(a: argparse.Namespace) -> int:
     _warn_unused(a)
     for r in records:  # one line per point whose figures rest on an unsettled run (they are reported anyway)
         if not r.get("error") and not r.get("converged"):
-            sys.stderr.write(f"expsim: warning: {r['size_m3'] * 1e6:g} cc {r['fluid']} {r['rpm']:g} rpm: not converged: "
-                             f"{r.get('convergence_reason')}\n")
+            sys.stderr.write(f"expsim: warning: {r['size_m3'] * 1e6:g} cc {r['fluid']} {r['rpm']:g} rpm: "
+                             f"not converged: {r.get('convergence_reason')}\n")
     if a.out:
         with open(a.out, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=study.CSV_COLUMNS, extrasaction="ignore")

@@ -64,15 +64,18 @@ class SweepStore:
             reader = csv.DictReader(io.StringIO(text))
             for row in reader:
                 key = row.get(KEY_COLUMN)
-                if key and key != KEY_COLUMN and key not in self.rows:  # a header line repeated is not a row
-                    # a finished row is kept as it stands: one this sweep could not have written is refused,
-                    # not carried into the table as a result
-                    wrong = self._check_row(row) if None not in row and None not in row.values() else \
-                        "not as many cells as columns"
-                    if wrong:
-                        self._log.close()
-                        raise InputError("out", str(self.path), f"a table written by this `expsim sweep` (line "
-                                         f"{reader.line_num}: {wrong}; remove that line to run its point again)")
+                if key == KEY_COLUMN:  # a header line repeated is not a row
+                    continue
+                # a finished row is kept as it stands: one this sweep could not have written (a cell too many or
+                # too few, an edited cell) is refused, not carried into the table or silently dropped
+                wrong = "not as many cells as columns" if None in row or None in row.values() else \
+                    None if key in self.rows else self._check_row(row)
+                if wrong or not key:
+                    self._log.close()
+                    raise InputError("out", str(self.path), f"a table written by this `expsim sweep` (line "
+                                     f"{reader.line_num}: {wrong or 'no ' + KEY_COLUMN}; remove that line to run "
+                                     "its point again)")
+                if key not in self.rows:
                     self.rows[key] = row
         else:
             self._log.write(header)

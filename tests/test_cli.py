@@ -328,10 +328,12 @@ def test_a_wall_flag_the_losses_never_read_is_a_warning(capsys):
     rc, out, err = run_cli(["run", "--geometry", "pdsim_piston", "--fluid", "nitrogen", "--p", "5bar",
                             "--rpm", "3600", "--losses", "none", "--heat-model", "adair", "--T-wall", "300K",
                             "--json"], capsys)
+    from fuzz_cases import _answer_lines  # past the first-run notices of a cold cache
+
     assert rc == 0 and json.loads(out)["converged"] is True
-    assert err.splitlines() == [
+    assert _answer_lines(err) == [
         "expsim: warning: --heat-model adair has no effect with --losses none (no wall heat transfer)",
         "expsim: warning: --T-wall 300K has no effect with --losses none (no wall heat transfer, no friction)"]
     rc, out, err = run_cli(["run", "--geometry", "pdsim_piston", "--fluid", "nitrogen", "--p", "5bar",
                             "--rpm", "3600", "--losses", "heat", "--T-wall", "300K", "--json"], capsys)
-    assert rc == 0 and err == ""
+    assert rc == 0 and _answer_lines(err) == []

@@ -129,7 +129,9 @@ def test_a_failed_sweep_point_says_so_on_stderr_and_its_row_names_it_as_a_result
     out = tmp_path / "t.csv"
     rc = main(["sweep", "--geometry", "uniflow", "--p", "10bar", "--rpm", "300,10000", "--jobs", "1",
                "--out", str(out), "--quiet"])
-    err = capsys.readouterr().err.strip().splitlines()
+    from fuzz_cases import _answer_lines
+
+    err = _answer_lines(capsys.readouterr().err)  # past the first-run notices of a cold cache
     rows = list(csv.DictReader(io.StringIO(out.read_text())))
     assert rc == 3 and len(rows) == 2
     good, bad = rows
@@ -147,3 +149,43 @@ def test_a_slowly_settling_traced_cycle_is_settled_again_rather_than_reported_un
     assert r.converged and r.traces is not None
     plain = api.run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=3600.0, losses="none")
     assert r.torque_indicated_Nm == pytest.approx(plain.torque_indicated_Nm, rel=1e-3)
+
+
+def test_a_wall_change_while_recording_after_a_settling_again_never_loosens_the_steps(monkeypatch):
+    # found by an outside review: after the run settled again (at the recording's tighter steps), a machine change
+    # during the recording undid a tightening it had not made, so each change loosened the steps (to 3.7 x rtol)
+    import contextlib
+
+    from expander_sim.assemble import assemble
+    from expander_sim.solver import driver
+
+    seen = []
+    real = driver.integrate_cycle
+
+    def spy(tab, m, t0, y, rtol, *rest):
+        seen.append((rtol, bool(rest[4])))  # the step tolerance, and whether the cycle is recorded
+        return real(tab, m, t0, y, rtol, *rest)
+
+    monkeypatch.setattr(driver, "integrate_cycle", spy)
+    monkeypatch.setattr(driver, "compile_notice", lambda *a, **k: contextlib.nullcontext())
+    case = assemble(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=3600.0, losses="none")
+    st = SolverSettings(method="explicit", symmetric=False)
+    state = {"recorded": 0, "changes": 0}
+
+    def on_cycle(c):
+        if not seen[-1][1]:
+            return None, True
+        state["recorded"] += 1
+        if state["recorded"] <= st.recorded_tries:  # the first recordings refused: the run settles again
+            return None, False
+        if state["changes"] < 3:  # then the wall moves while it records, three times
+            state["changes"] += 1
+            return case.mach, False
+        return None, True
+
+    res = driver.solve_cycles(case.fluid.table, case.mach, case.y0, case.supply_paths, case.exhaust_paths,
+                              case.dh_s, rho_ref=case.supply.rho, e_ref=max(abs(case.supply.h), case.dh_s),
+                              settings=st, traces=True, on_cycle=on_cycle)
+    assert state["changes"] == 3 and res.converged
+    assert max(r for r, _ in seen) <= st.rtol  # never looser than the settings' own tolerance
+    assert max(r for r, final in seen if final) <= st.rtol / 10 * (1 + 1e-12)  # recorded cycles: always tightened

@@ -264,7 +264,7 @@ def test_pv_areas_and_blow_through_on_a_synthetic_trace():
     assert blow_through_fraction(r, [(0, 0)], [(1, 0)]) == pytest.approx(0.5)
 
 
-def test_a_study_record_says_why_it_is_not_converged(monkeypatch):
+def test_a_study_record_says_why_it_is_not_converged(monkeypatch, capsys):
     # a record not converged (here: its loss breakdown's runs cut short) carries the reason, and the command says so
     from expander_sim.scaling import study
 
@@ -278,3 +278,11 @@ def test_a_study_record_says_why_it_is_not_converged(monkeypatch):
     rec = study.run_point(study.plan(load_machine("pdsim_piston"), [20e-6], ["nitrogen"], [5e5], [3600.0])[0])
     assert rec["converged"] is False and rec["convergence_reason"] == "loss breakdown, leak-free run: test"
     assert "convergence_reason" in study.CSV_COLUMNS
+    from fuzz_cases import _answer_lines
+
+    rc = main(["scale", "--geometry", "pdsim_piston", "--fluid", "nitrogen", "--p", "5bar", "--rpm", "3600",
+               "--sizes", "20cc", "--jobs", "1", "--json", "--quiet"])
+    cap = capsys.readouterr()
+    assert rc == 0 and json.loads(cap.out)[0]["convergence_reason"] == "loss breakdown, leak-free run: test"
+    assert _answer_lines(cap.err) == ["expsim: warning: 20 cc Nitrogen 3600 rpm: not converged: "
+                                      "loss breakdown, leak-free run: test"]

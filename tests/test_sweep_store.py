@@ -145,5 +145,10 @@ def test_a_row_edited_into_something_a_sweep_never_writes_is_refused(tmp_path, c
     path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,banana,k1\n")
     with pytest.raises(InputError, match="line 2: converged 'banana'"):
         SweepStore(path, cols, _sweep_row_problem)
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,True,k1\n200,True,k2\n")  # a cell deleted
+    with pytest.raises(InputError, match="line 3: not as many cells"):
+        SweepStore(path, cols, _sweep_row_problem)
     path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,,False,k1\n")  # a failed point's row: no torque
-    assert "k1" in SweepStore(path, cols, _sweep_row_problem)
+    s = SweepStore(path, cols, _sweep_row_problem)
+    assert "k1" in s
+    s.close()

@@ -129,7 +129,8 @@ def run_point(task: dict) -> dict:
             rec["blow_through_mass_fraction"] = b["blow_through_mass_fraction"]
             if not b["converged_breakdown"]:  # its fractions rest on runs that did not settle: the record says so
                 rec["converged"] = False
-                rec["convergence_reason"] = "; ".join(x for x in (rec["convergence_reason"], b["breakdown_reason"]) if x)
+                why = (rec["convergence_reason"], b["breakdown_reason"])
+                rec["convergence_reason"] = "; ".join(x for x in why if x)
         else:   # the breakdown is defined from the all-losses point
             rec["loss_fractions"] = {k: None for k in LOSS_KEYS}
             rec["loss_closure"] = None

@@ -276,7 +276,8 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
                 anderson.reset()
                 if final:  # back to settling on the new machine; record later
                     final, recorded = False, 0
-                    tighten *= 10.0
+                    if not resettled:  # undo the recording's tightening (a settling again keeps it: not undone)
+                        tighten *= 10.0
         last = figs
         balanced = balanced and accepted
         if final:
