@@ -6,6 +6,7 @@ steady state, :mod:`expander_sim.losses.friction` the friction torque, :mod:`exp
 from __future__ import annotations
 
 import hashlib
+import inspect
 import os
 import time
 from dataclasses import dataclass, replace
@@ -127,6 +128,8 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
             raise InputError(flag, v, "a number in SI units (Pa, K, rpm, deg; the command line takes 10bar, 180C)")
         if is_number(v):
             case_kw[k] = float(v)
+        elif v is not None and not isinstance(v, np.ndarray):  # a Decimal or an int beyond a float's range
+            raise InputError(flag, v, "a finite number in SI units (Pa, K, rpm, deg)")
     start_background_compile()  # a first run after install: the cycle kernels compile meanwhile
     case = assemble(**case_kw)
     options = (traces, settings or SolverSettings(), T_ambient)
@@ -247,6 +250,9 @@ _NUMBERS = {"p_supply": "p", "rpm": "rpm", "T_supply": "T", "p_exhaust": "p-exha
             "open_deg": "open", "close_deg": "close", "superheat": "superheat", "exhaust_open_deg": "exhaust-open",
             "exhaust_close_deg": "exhaust-close"}
 
+#: the keywords a case of :func:`sweep` may carry: run_case's
+_CASE_KEYS = frozenset(inspect.signature(run_case).parameters)
+
 #: run_case keywords that are not assemble's
 _RUN_ONLY = ("traces", "settings", "progress", "T_ambient", "start")
 
@@ -268,6 +274,10 @@ def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None 
     from .executor import Executor
 
     kws = [{**common, **c} for c in cases]
+    for kw in kws:  # a key run_case does not take is a typo in the data: named before any point runs
+        unknown = sorted(set(kw) - _CASE_KEYS)
+        if unknown:
+            raise InputError("case key", unknown[0], "a run_case keyword: " + ", ".join(sorted(_CASE_KEYS)))
     if scheduler is None and kws:
         kws = _with_loaded_machines(kws)
         _prepare_pool(kws)

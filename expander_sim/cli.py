@@ -382,7 +382,7 @@ def cmd_scale(a: argparse.Namespace) -> int:
 
     spec = load_machine(a.geometry)
     sizes = _parse_sizes(a.sizes)
-    if a.write_only and not a.write_machine:
+    if a.write_only and a.write_machine is None:
         raise InputError("write-only", True, "--write-machine PATH beside it (it writes the scaled machine files "
                          "and runs nothing)")
     # every flag checked before anything is written or run
@@ -391,11 +391,11 @@ def cmd_scale(a: argparse.Namespace) -> int:
     fluids = a.fluid or ["steam"]
     pressures = [parse_quantity(p, "pressure", "p") for p in (a.p or ["10bar"])]
     speeds = _speeds(a, spec)
-    if a.out:
+    if a.out is not None:
         check_output_path("out", a.out)  # before the study runs, so no finished point is lost
-    if a.plots:
+    if a.plots is not None:
         check_output_path("plots", a.plots, directory=True)
-    if a.write_machine:
+    if a.write_machine is not None:
         from pathlib import Path
 
         V0 = displacement_of(spec)
@@ -405,9 +405,12 @@ def cmd_scale(a: argparse.Namespace) -> int:
             check_output_path("write-machine", a.write_machine)
         else:
             check_output_path("write-machine", a.write_machine, directory=True)
+        from .machine import MachineSpec
+
         for V in sizes:
             sc = scale_data(spec, scale_factor(V, V0), friction=a.friction_rule)
             out = target if one_file else target / f"{sc.data['name']}.toml"
+            MachineSpec(sc.data, out)  # the loader's checks first: a file written is a file `run` accepts
             write_machine(sc.data, out, f"{spec.name} scaled to {V * 1e6:g} cc by expsim scale (docs/SCALING.md)")
             sys.stderr.write(f"expsim: wrote {out}\n")
         if a.write_only:

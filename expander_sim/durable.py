@@ -41,6 +41,7 @@ class AppendLog:
     def __init__(self, path: str | os.PathLike, ours: Callable[[str, str], None] = lambda whole, cut: None,
                  field: str = "file"):
         self.path = Path(path)
+        self._fd: int | None = None
         try:
             mode = os.stat(self.path).st_mode
         except FileNotFoundError:
@@ -50,6 +51,15 @@ class AppendLog:
         if mode is not None and not stat.S_ISREG(mode):
             # a device, a pipe or a directory: reading it as a table could block, or never end (/dev/zero)
             raise InputError(field, str(path), "a regular file: a new path or a file written by expsim")
+        self._lock = _Lock(self.path, field)  # before reading: another writer's lines would go into a deleted file
+        try:
+            self._open(mode, ours, field)
+        except BaseException:
+            self._lock.release()
+            raise
+
+    def _open(self, mode: int | None, ours: Callable[[str, str], None], field: str) -> None:
+        path = self.path
         try:
             text = self.path.read_text() if mode is not None else ""
         except UnicodeDecodeError as e:
@@ -71,7 +81,7 @@ class AppendLog:
                 raise InputError(field, str(path), f"a file this user can write ({e.strerror})") from None
         self.text = whole
         try:
-            self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         except OSError as e:  # a directory that takes no new files (/proc), a read-only file system, no permission
             raise InputError(field, str(path), f"a file this user can write ({e.strerror})") from None
 
@@ -84,6 +94,39 @@ class AppendLog:
         os.fsync(self._fd)
 
     def close(self) -> None:
+        """Close the file and let other writers have it."""
         if self._fd is not None:
             os.close(self._fd)
+            self._fd = None
+        self._lock.release()
+
+
+class _Lock:
+    """An exclusive lock on ``path`` for one writer at a time, held on ``.<name>.lock`` beside it (not on the
+    file itself, which a rewrite replaces by rename: a second writer holding the old file would append to a
+    deleted one). A second writer is refused at once, in one line naming ``field``; the kernel drops the lock
+    of a writer that dies, so a killed run leaves none behind (its empty lock file stays, harmless)."""
+
+    def __init__(self, path: Path, field: str):
+        self._fd: int | None = None
+        try:
+            import fcntl
+        except ImportError:  # no advisory locks on this platform: one writer at a time is the user's to keep
+            return
+        lock = path.with_name(f".{path.name}.lock")
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError:
+            return  # a directory that takes no new files: the table's own open says so, in its words
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(field, str(path), "a file no other expsim process is writing (another sweep or "
+                             "cross-validation has it open: wait for it, or give another file)") from None
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor drops the lock
             self._fd = None

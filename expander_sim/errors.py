@@ -27,6 +27,8 @@ class SolverError(RuntimeError):
 def check_output_path(flag: str, path: str, directory: bool = False) -> None:
     """Before a long job: ``path`` (a file, or with ``directory`` a folder made if missing) can be written, or
     an InputError naming ``flag``, so that no finished result is lost to a typo in an output path."""
+    if not str(path).strip():  # Path("") is the current directory: an empty flag would write there or nowhere
+        raise InputError(flag, path, "a path (not empty)")
     p = Path(path)
     if directory:
         try:

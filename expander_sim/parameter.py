@@ -16,9 +16,12 @@ from .errors import InputError
 def is_number(v: object) -> bool:
     """A finite real number (int, float, or a numpy scalar of either) that is not a bool."""
     t = type(v)
-    if t is float or t is int:  # the common case first: an ABC isinstance costs ten times more
-        return math.isfinite(v)
-    return isinstance(v, numbers.Real) and t is not bool and t.__name__ != "bool_" and math.isfinite(v)
+    try:
+        if t is float or t is int:  # the common case first: an ABC isinstance costs ten times more
+            return math.isfinite(v)
+        return isinstance(v, numbers.Real) and t is not bool and t.__name__ != "bool_" and math.isfinite(v)
+    except OverflowError:  # an int beyond a float's range (10**400): no float holds it
+        return False
 
 
 def _fmt(v: float) -> str:

@@ -96,8 +96,8 @@ class SweepStore:
 
     def finish(self, order: Iterable[str]) -> None:
         """Rewrite the table atomically: rows of other sweeps first (as found), then ``order``'s rows in
-        that order. A kill during the rewrite leaves the old, complete file."""
-        self.close()
+        that order. A kill during the rewrite leaves the old, complete file. The table stays locked until the
+        rewrite is in place (durable._Lock)."""
         order = list(order)
         wanted = set(order)
         keys = [k for k in self.rows if k not in wanted] + [k for k in order if k in self.rows]
@@ -110,3 +110,4 @@ class SweepStore:
             os.fsync(f.fileno())
         os.replace(tmp, self.path)
         fsync_dir(self.path.parent)
+        self.close()

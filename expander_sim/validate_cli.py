@@ -140,7 +140,7 @@ def cmd_validate(a: argparse.Namespace) -> int:
     if a.targets is not None:
         raise InputError("targets", a.targets, "the targets of a --cross run's refits (it has no meaning without "
                          "--cross)")
-    if a.plots:
+    if a.plots is not None:
         check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
     check_machines(a.machine)
     specs = compare.load_spec_cache()

@@ -140,3 +140,21 @@ def test_an_exhaust_enthalpy_below_the_liquid_line_is_no_state():
     assert r.exhaust_quality is None and r.exhaust_phase == "none" and r.T_exhaust_K is None
     assert r.h_exhaust_J_kg < 439e3  # the mean itself, kept: below h_l(1.2 bar) = 439 kJ/kg
     assert "below the saturated liquid" in r.exhaust_note
+
+
+def test_numbers_a_float_cannot_hold_and_unknown_case_keys_are_one_input_error():
+    from decimal import Decimal
+
+    import pytest
+
+    from expander_sim.api import run_case, sweep
+    from expander_sim.errors import InputError
+
+    base = dict(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=3600.0, losses="none")
+    bad = (("rpm", 10**400, "rpm"), ("p_supply", Decimal("1e6"), "p"), ("T_wall", Decimal("400"), "T-wall"))
+    for key, v, flag in bad:
+        with pytest.raises(InputError) as e:
+            run_case(**{**base, key: v})
+        assert e.value.field == flag
+    with pytest.raises(InputError, match="case key: 'foo'"):
+        list(sweep([{"geometry": "uniflow", "foo": 1}], jobs=1))

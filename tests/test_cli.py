@@ -337,3 +337,17 @@ def test_a_wall_flag_the_losses_never_read_is_a_warning(capsys):
     rc, out, err = run_cli(["run", "--geometry", "pdsim_piston", "--fluid", "nitrogen", "--p", "5bar",
                             "--rpm", "3600", "--losses", "heat", "--T-wall", "300K", "--json"], capsys)
     assert rc == 0 and _answer_lines(err) == []
+
+
+@pytest.mark.parametrize("args,field", [
+    (["validate", "--machine", "uniflow", "--plots", ""], "plots"),
+    (["scale", "--geometry", "uniflow", "--sizes", "0.1l", "--write-machine", "", "--write-only"], "write-machine"),
+    (["scale", "--geometry", "uniflow", "--sizes", "1e-9cc", "--write-machine", "{tmp}", "--write-only"],
+     "uniflow_x0.0006149.toml: geometry.bore_mm"),
+    (["run", "--fluid", "3"], "fluid"),
+])
+def test_an_empty_output_path_a_machine_run_would_refuse_and_a_fragment_alias_are_refused(args, field, capsys,
+                                                                                        tmp_path):
+    rc, out, err = run_cli([a.replace("{tmp}", str(tmp_path)) for a in args], capsys)
+    assert rc == 2 and _one_line(err).startswith(f"expsim: error: {field}: ")
+    assert not list(tmp_path.iterdir())  # nothing written that the loader refuses

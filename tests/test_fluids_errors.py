@@ -121,3 +121,58 @@ def test_h_pT_is_state_pT_enthalpy_and_refuses_what_state_pT_refuses():
             assert fl.h_pT(p, T) == float(np.asarray(fl.state_pT(p, T)["h"]))
     with pytest.raises(InputError, match=r"state \(p, T\)"):
         get_fluid("steam").h_pT(10e5, 400.0)  # liquid at 10 bar
+
+
+def test_every_alias_is_one_coolprop_itself_accepts_and_fragments_are_refused():
+    # the alias table came from CoolProp's comma-separated alias strings; names with commas in them left pieces
+    # ("1" for 1,2-dichloroethane, "3", "4", "cis-1") that ran unrelated fluids (--fluid 3: R1233zd(E))
+    import CoolProp.CoolProp as CP
+    import pytest
+
+    from expander_sim.errors import InputError
+    from expander_sim.fluids import resolve_name
+    from expander_sim.fluids.names import COOLPROP_ALIASES
+
+    for alias, name in COOLPROP_ALIASES.items():
+        forms = [x.strip() for x in CP.get_fluid_param_string(name, "aliases").split(",")] + [alias, alias.upper()]
+        accepted = []
+        for f in (f for f in forms if f.lower() == alias):
+            try:
+                accepted.append(CP.get_fluid_param_string(f, "name"))
+            except ValueError:
+                pass
+        assert name in accepted, (alias, name)
+    for piece in ("1", "3", "4", "cis-1", "2-dichloroethane"):
+        with pytest.raises(InputError, match="fluid"):
+            resolve_name(piece)
+
+
+def test_fluid_methods_refuse_what_is_not_a_real_number_or_does_not_broadcast():
+    import numpy as np
+    import pytest
+
+    from expander_sim.errors import InputError
+    from expander_sim.fluids import get_fluid
+
+    fl = get_fluid("steam")
+    cases = [("pTx", (np.ones(3), np.ones(4)), "rho, u: 'shape"), ("pTx", ("abc", 2e6), "rho: 'abc'"),
+             ("pTx", (True, 2e6), "rho: True"), ("state_px", (10e5, True), "x: True"),
+             ("state_pT", ([1e5, 2e5], [400.0, 450.0, 500.0]), "p, T: 'shape"), ("T_sat", (1 + 2j,), "p: "),
+             ("h_pT", (np.array([1e6, 2e6]), 500.0), "p, T: 'shape")]
+    for method, args, start in cases:
+        with pytest.raises(InputError) as e:
+            getattr(fl, method)(*args)
+        assert str(e.value).startswith(start) and "\n" not in str(e.value), (method, str(e.value))
+    p, _, _ = fl.pTx(np.array([5.0, 4.0]), 2.5e6)  # a scalar broadcasts; ints and float32 are numbers
+    assert p.shape == (2,) and fl.h_pT(np.float32(1e5), np.int64(400)) == fl.h_pT(1e5, 400.0)
+
+
+@pytest.mark.parametrize("kw,field", [(dict(p_max=True), "p_max"), (dict(n_grid=7.9), "n_grid"),
+                                      (dict(p_max="1e6"), "p_max")])
+def test_table_ranges_refuse_bools_text_and_fractional_grids(kw, field):
+    from expander_sim.errors import InputError
+    from expander_sim.fluids import get_fluid
+
+    with pytest.raises(InputError) as e:
+        get_fluid("steam", **kw)
+    assert e.value.field == field

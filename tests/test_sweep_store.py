@@ -152,3 +152,25 @@ def test_a_row_edited_into_something_a_sweep_never_writes_is_refused(tmp_path, c
     s = SweepStore(path, cols, _sweep_row_problem)
     assert "k1" in s
     s.close()
+
+
+def test_a_second_writer_of_the_same_table_is_refused_until_the_first_is_done(tmp_path):
+    # two sweeps on one --out lost rows: each rewrote the file from its own rows at the end, and the other kept
+    # appending to the file that rename had replaced. One writer at a time; a second is told so in one line
+    path = tmp_path / "t.csv"
+    first = SweepStore(path, COLS)
+    with pytest.raises(InputError, match="no other expsim process is writing"):
+        SweepStore(path, COLS)
+    first.append("k1", {"rpm": "100", "torque": "1.5"})
+    first.finish(["k1"])  # the rewrite is in place before the lock goes
+    second = SweepStore(path, COLS)
+    assert "k1" in second
+    second.close()
+    from expander_sim.validation.checkpoint import RefitCheckpoint
+
+    ck = tmp_path / "refits.jsonl"
+    held = RefitCheckpoint(ck, {"max_evals": 3})
+    with pytest.raises(InputError, match="checkpoint: .*no other expsim process"):
+        RefitCheckpoint(ck, {"max_evals": 3})
+    held.close()
+    RefitCheckpoint(ck, {"max_evals": 3}).close()

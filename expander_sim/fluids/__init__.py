@@ -12,6 +12,7 @@ import time
 import warnings
 
 from ..errors import InputError
+from ..parameter import is_number
 from . import cache
 from .constants import constants
 from .fluid import Fluid, _state_pT_vec
@@ -101,13 +102,11 @@ def get_fluid(name: str, **ranges) -> Fluid:
     for k, v in ranges.items():
         if k not in _RANGE_KEYS:
             raise InputError("range", k, "one of " + ", ".join(_RANGE_KEYS))
-        try:
-            fv = float(v)
-        except (TypeError, ValueError):
-            fv = float("nan")
-        if not (math.isfinite(fv) and fv > 0.0):
+        if not (is_number(v) and v > 0.0):  # True is not 1 Pa, nor "1e5" a number
             raise InputError(k, v, "a positive finite number (SI units)")
-        full[k] = fv
+        if k == "n_grid" and not float(v).is_integer():  # 7.9 nodes is not 7
+            raise InputError(k, v, "an integer in [8, 1000]")
+        full[k] = float(v)
     full["n_grid"] = int(full["n_grid"])
     if not 8 <= full["n_grid"] <= 1000:
         raise InputError("n_grid", full["n_grid"], "an integer in [8, 1000]")
@@ -129,8 +128,12 @@ def get_fluid(name: str, **ranges) -> Fluid:
         try:
             tab = build_table(cp_name, full, full["n_grid"])
         except (InputError, ValueError) as e:
-            if ranges:  # the caller's own ranges: their field names are the caller's
+            if ranges and isinstance(e, InputError):  # the caller's own ranges: their field names are the caller's
                 raise
+            if ranges:  # CoolProp's own refusal of the caller's ranges (p_max = 1e300 Pa: a negative density)
+                given = ", ".join(f"{k}={full[k]:.6g}" for k in ranges)
+                raise InputError("ranges", given, f"ranges CoolProp can tabulate {cp_name} over (it fails: "
+                                 f"{str(e).splitlines()[0] if str(e) else type(e).__name__})") from None
             # default ranges: the user typed only the fluid name, so name the fluid and the reason
             raise InputError("fluid", name, f"a fluid whose property table can be built over "
                              f"{full['p_min'] / 1e5:.4g}-{full['p_max'] / 1e5:.4g} bar, up to {full['T_max']:.5g} K; "

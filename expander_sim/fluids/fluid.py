@@ -122,9 +122,22 @@ def _psat_vec(tab, T):
     return out
 
 
-def _arrays(*args):
-    """Broadcast inputs to float64 arrays; returns the flat contiguous arrays and the common shape."""
-    arrs = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
+def _arrays(names: tuple[str, ...], *args):
+    """Broadcast inputs to float64 arrays; returns the flat contiguous arrays and the common shape. ``names``
+    name the arguments in the InputError for anything but real numbers (True/False, text, complex, objects)
+    and for shapes that do not broadcast."""
+    conv = []
+    for name, a in zip(names, args):
+        arr = np.asarray(a)
+        if arr.dtype.kind not in "iuf":
+            shown = a if arr.ndim == 0 else f"an array of {arr.dtype}"
+            raise InputError(name, shown, "a real number or an array of real numbers")
+        conv.append(arr.astype(float, copy=False))
+    try:
+        arrs = np.broadcast_arrays(*conv)
+    except ValueError:
+        raise InputError(", ".join(names), " and ".join(f"shape {c.shape}" for c in conv),
+                         "arrays of one shape, or scalars (numpy broadcasting)") from None
     shape = arrs[0].shape
     return [np.ascontiguousarray(a).ravel() for a in arrs], shape
 
@@ -172,7 +185,7 @@ class Fluid:
         Returns dict p [Pa], T [K], x [-] (NaN single phase), h [J/kg], s [J/kg/K], a [m/s] (HEM sound
         speed when wet). Raises InputError outside the table.
         """
-        (r, uu), shape = _arrays(rho, u)
+        (r, uu), shape = _arrays(("rho", "u"), rho, u)
         out, stat = _props_vec(self.table, r, uu)
         self._check(stat, "state (rho, u)", ("rho", "u"), (r, uu))
         d = {k: out[q].reshape(shape) for q, k in enumerate(("p", "T", "x", "h", "s", "a"))}
@@ -187,7 +200,7 @@ class Fluid:
 
     # ---- (p, s) -------------------------------------------------------------------------------
     def _ps(self, p, s):
-        (pp, ss), shape = _arrays(p, s)
+        (pp, ss), shape = _arrays(("p", "s"), p, s)
         out, stat = _ps_vec(self.table, pp, ss)
         self._check(stat, "state (p, s)", ("p", "s"), (pp, ss))
         return out, shape
@@ -205,7 +218,7 @@ class Fluid:
     def state_ps(self, p, s) -> dict:
         """rho [kg/m3], h [J/kg], u [J/kg], T [K], x [-] (NaN single phase) from p [Pa], s [J/kg/K]."""
         out, shape = self._ps(p, s)
-        (pp, _), _ = _arrays(p, s)
+        (pp, _), _ = _arrays(("p", "s"), p, s)
         x = out[3].reshape(shape)
         return {"rho": out[0].reshape(shape), "h": out[1].reshape(shape),
                 "u": (out[1] - pp / out[0]).reshape(shape), "T": out[2].reshape(shape),
@@ -218,7 +231,7 @@ class Fluid:
         Returns dict rho [kg/m3], u [J/kg], h [J/kg], s [J/kg/K]. Raises InputError for wet/liquid
         states or states outside the table.
         """
-        (pp, TT), shape = _arrays(p, T)
+        (pp, TT), shape = _arrays(("p", "T"), p, T)
         out, stat = _state_pT_vec(self.table, pp, TT)
         self._check(stat, "state (p, T)", ("p", "T"), (pp, TT))
         return {k: out[q].reshape(shape) for q, k in enumerate(("rho", "u", "h", "s"))}
@@ -226,7 +239,9 @@ class Fluid:
     def h_pT(self, p: float, T: float) -> float:
         """Enthalpy [J/kg] of one single-phase state (p [Pa], T [K]): :meth:`state_pT`'s, without its array
         handling (a root search in T calls it a dozen times). Raises InputError as state_pT does."""
-        pp, TT = np.array([p], dtype=float), np.array([T], dtype=float)
+        if np.ndim(p) or np.ndim(T):
+            raise InputError("p, T", f"shape {np.shape(p)} and {np.shape(T)}", "two scalars (state_pT takes arrays)")
+        (pp, TT), _ = _arrays(("p", "T"), p, T)
         out, stat = _state_pT_vec(self.table, pp, TT)
         if stat[0]:
             self._check(stat, "state (p, T)", ("p", "T"), (pp, TT))
@@ -263,7 +278,7 @@ class Fluid:
 
         Returns dict rho [kg/m3], u, h [J/kg], s [J/kg/K], T [K] (homogeneous equilibrium mixture).
         """
-        (pp, xx), shape = _arrays(p, x)
+        (pp, xx), shape = _arrays(("p", "x"), p, x)
         self._check_dome_p(pp)
         if not np.all((xx >= 0.0) & (xx <= 1.0)):
             raise InputError("x", float(xx[~((xx >= 0.0) & (xx <= 1.0))][0]), "a quality in [0, 1]")
@@ -275,7 +290,7 @@ class Fluid:
 
     def T_sat(self, p):
         """Saturation (dew, for pseudo-pure fluids) temperature [K] at pressure p [Pa]."""
-        (pp,), shape = _arrays(p)
+        (pp,), shape = _arrays(("p",), p)
         t = self.table
         bad = ~((pp >= t.p_lo * (1 - 1e-12)) & (pp <= t.p_dome * (1 + 1e-12)))
         if np.any(bad):
@@ -284,7 +299,7 @@ class Fluid:
 
     def p_sat(self, T):
         """Saturation (dew, for pseudo-pure fluids) pressure [Pa] at temperature T [K]."""
-        (TT,), shape = _arrays(T)
+        (TT,), shape = _arrays(("T",), T)
         t = self.table
         bad = ~((TT >= t.T_lo * (1 - 1e-12)) & (TT <= t.T_dome * (1 + 1e-12)))
         if np.any(bad):

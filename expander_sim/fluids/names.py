@@ -143,19 +143,11 @@ COOLPROP_NAMES: tuple[str, ...] = (
     'Xenon',
 )
 
+# lower-cased; CoolProp's alias strings are comma lists whose items can hold commas themselves (1,2-dichloroethane):
+# the pieces such a split leaves ("1", "2-dichloroethane", "cis-1") are not aliases and are not here
+# (tests/test_fluids_errors.py checks each against CoolProp)
 COOLPROP_ALIASES: dict[str, str] = {
-    '(e)-1': 'R1336mzz(E)',
-    '1': 'Dichloroethane',
     '1butene': '1-Butene',
-    '2-dichloroethane': 'Dichloroethane',
-    '2-dichloroethene': 'R1130(E)',
-    '2-difluoroethene': 'R1132(E)',
-    '2-propanediol': 'PropyleneGlycol',
-    '3': 'R1233zd(E)',
-    '3-trifluoroprop-1-ene': 'R1243zf',
-    '3-trifluoropropene': 'R1233zd(E)',
-    '4': 'R1336mzz(E)',
-    '4-hexafluoro-2-butene': 'R1336mzz(E)',
     'ar': 'Argon',
     'butane': 'n-Butane',
     'butene': '1-Butene',
@@ -170,7 +162,6 @@ COOLPROP_ALIASES: dict[str, str] = {
     'cf3i': 'R13I1',
     'ch4': 'Methane',
     'chloroethene': 'VinylChloride',
-    'cis-1': 'R1336mzz(Z)',
     'cl2': 'Chlorine',
     'co': 'CarbonMonoxide',
     'co2': 'CarbonDioxide',
@@ -302,8 +293,6 @@ COOLPROP_ALIASES: dict[str, str] = {
     't2butene': 'trans-2-Butene',
     'tetradecamethylhexasiloxane': 'MD4M',
     'thf': 'Tetrahydrofuran',
-    'trans-1': 'R1130(E)',
-    'trans-1-chloro-3': 'R1233zd(E)',
     'trans-12-dichloroethene': 'R1130(E)',
     'trifluoroethylene': 'R1123',
     'undecane': 'n-Undecane',

@@ -7,6 +7,8 @@ import json
 import math
 from pathlib import Path
 
+from ..errors import InputError
+
 
 def _scalar(v) -> str:
     if isinstance(v, bool):
@@ -80,5 +82,8 @@ def write_machine(data: dict, path: str | Path, header: str = "") -> Path:
     """Write machine data to ``path`` (a comment ``header`` first) and return the path."""
     p = Path(path)
     text = "".join(f"# {line}\n" for line in header.splitlines()) + dumps(data)
-    p.write_text(text, encoding="utf-8")
+    try:
+        p.write_text(text, encoding="utf-8")
+    except OSError as e:  # a place that takes no new files (/proc, /sys), a read-only file system
+        raise InputError("write-machine", str(p), f"a file this user can write ({e.strerror})") from None
     return p
