@@ -283,11 +283,12 @@ def cmd_sweep(a: argparse.Namespace) -> int:
 
     try:
         w = None
-        if store is None:
-            w = csv.DictWriter(sys.stdout, fieldnames=columns, extrasaction="ignore")
-            w.writeheader()
+        if store is None:  # its header with the first row: a sweep that cannot start (a cluster that does not
+            w = csv.DictWriter(sys.stdout, fieldnames=columns, extrasaction="ignore")  # answer) prints no table
         for j, r in enumerate(sweep([grid[i] for i in todo], jobs=a.jobs, scheduler=a.scheduler,
                                     progress=finished, errors="yield")):
+            if w is not None and j == 0:
+                w.writeheader()
             if isinstance(r, SolverError):
                 failures += 1
                 kw = grid[todo[j]]
