@@ -113,17 +113,21 @@ class _Lock:
             import fcntl
         except ImportError:  # no advisory locks on this platform: one writer at a time is the user's to keep
             return
-        lock = path.with_name(f".{path.name}.lock")
+        real = Path(os.path.realpath(path))  # a symlink and its target are one table
+        lock = real.with_name(f".{real.name}.lock")
         try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            fd = os.open(lock, os.O_RDONLY | os.O_CREAT, 0o644)  # read access is enough for flock
         except OSError:
             return  # a directory that takes no new files: the table's own open says so, in its words
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        except BlockingIOError:
             os.close(fd)
             raise InputError(field, str(path), "a file no other expsim process is writing (another sweep or "
                              "cross-validation has it open: wait for it, or give another file)") from None
+        except OSError:  # a file system without locks (NFS without its lock daemon): run unlocked, as above
+            os.close(fd)
+            return
         self._fd = fd
 
     def release(self) -> None:

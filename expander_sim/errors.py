@@ -12,12 +12,24 @@ class InputError(ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field}: {value!r} is not allowed; expected {allowed}")
+        super().__init__(f"{field}: {_shown(value)} is not allowed; expected {allowed}")
 
     def __reduce__(self):
         # raised in a worker process it must cross back to the parent: the default pickling calls
         # __init__ with the one message argument, and the pool then breaks instead of reporting it
         return type(self), (self.field, self.value, self.allowed)
+
+
+def _shown(value: object, limit: int = 300) -> str:
+    """The value as the message shows it: its repr, cut past ``limit`` characters (a path is kept whole; an
+    int of 5000 digits has no repr at all in Python 3.11: it raises)."""
+    try:
+        text = repr(value)
+    except ValueError:
+        if not isinstance(value, int):
+            raise
+        text = f"<an int of about {value.bit_length() * 0.30103:.0f} digits>"
+    return text if len(text) <= limit else f"{text[:limit - 30]}...({len(text)} characters)"
 
 
 class SolverError(RuntimeError):

@@ -59,26 +59,40 @@ class SweepStore:
                                  f"(columns {','.join(self.columns)})")
 
         self._log = AppendLog(self.path, ours, "out")
+        try:
+            self._read(header)
+        except BaseException:  # whatever stops the reading (a csv error, Ctrl-C): the lock goes with it
+            self._log.close()
+            raise
+
+    def _read(self, header: str) -> None:
         text = self._log.text
         if text:
             reader = csv.DictReader(io.StringIO(text))
-            for row in reader:
-                key = row.get(KEY_COLUMN)
-                if key == KEY_COLUMN:  # a header line repeated is not a row
-                    continue
-                # a finished row is kept as it stands: one this sweep could not have written (a cell too many or
-                # too few, an edited cell) is refused, not carried into the table or silently dropped
-                wrong = "not as many cells as columns" if None in row or None in row.values() else \
-                    None if key in self.rows else self._check_row(row)
-                if wrong or not key:
-                    self._log.close()
-                    raise InputError("out", str(self.path), f"a table written by this `expsim sweep` (line "
-                                     f"{reader.line_num}: {wrong or 'no ' + KEY_COLUMN}; remove that line to run "
-                                     "its point again)")
-                if key not in self.rows:
-                    self.rows[key] = row
+            try:
+                self._rows_of(reader)
+            except csv.Error as e:  # a cell past the csv module's limit, a stray quote: not a table of ours
+                raise InputError("out", str(self.path), f"a table written by this `expsim sweep` (line "
+                                 f"{reader.line_num + 1}: {e})") from None  # the line it stopped in
         else:
             self._log.write(header)
+
+    def _rows_of(self, reader: csv.DictReader) -> None:
+        """The finished rows of the table (first occurrence of a key wins), each checked."""
+        for row in reader:
+            key = row.get(KEY_COLUMN)
+            if key == KEY_COLUMN:  # a header line repeated is not a row
+                continue
+            # a finished row is kept as it stands: one this sweep could not have written (a cell too many or
+            # too few, an edited cell) is refused, not carried into the table or silently dropped
+            wrong = "not as many cells as columns" if None in row or None in row.values() else \
+                None if key in self.rows else self._check_row(row)
+            if wrong or not key:
+                raise InputError("out", str(self.path), f"a table written by this `expsim sweep` (line "
+                                 f"{reader.line_num}: {wrong or 'no ' + KEY_COLUMN}; remove that line to run "
+                                 "its point again)")
+            if key not in self.rows:
+                self.rows[key] = row
 
     def __contains__(self, key: str) -> bool:
         return key in self.rows

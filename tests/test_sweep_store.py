@@ -174,3 +174,37 @@ def test_a_second_writer_of_the_same_table_is_refused_until_the_first_is_done(tm
         RefitCheckpoint(ck, {"max_evals": 3})
     held.close()
     RefitCheckpoint(ck, {"max_evals": 3}).close()
+
+
+def test_a_table_that_fails_to_read_lets_go_of_its_lock_and_a_lockless_file_system_runs_unlocked(tmp_path,
+                                                                                              monkeypatch):
+    import errno
+    import fcntl
+
+    path = tmp_path / "t.csv"
+    path.write_text(f"rpm,torque,{KEY_COLUMN}\n100,{'1' * 200_000},k1\n")  # past the csv module's cell limit
+    for _ in range(2):  # the second open is refused for what the file holds, not for a lock left behind
+        with pytest.raises(InputError, match="line 2"):
+            SweepStore(path, COLS)
+    path.write_text(f"rpm,torque,{KEY_COLUMN}\n100,1.5,k1\n")
+    SweepStore(path, COLS).close()
+    link = tmp_path / "link.csv"
+    link.symlink_to(path)
+    held = SweepStore(path, COLS)
+    with pytest.raises(InputError, match="no other expsim process"):  # a symlink is the same table
+        SweepStore(link, COLS)
+    held.close()
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)  # NFS without its lock daemon: not "another writer"
+    s = SweepStore(path, COLS)
+    assert "k1" in s
+    s.close()
+
+
+def test_an_error_message_shows_a_huge_value_cut_short_in_one_line():
+    e = InputError("rpm", 10**5000, "a speed")  # no repr at all for an int this long in Python 3.11
+    assert str(e).startswith("rpm: <an int of about 5000 digits> is not allowed") and "\n" not in str(e)
+    assert len(str(InputError("rpm", 10**400, "a speed"))) < 350
