@@ -133,15 +133,21 @@ def test_every_alias_is_one_coolprop_itself_accepts_and_fragments_are_refused():
     from expander_sim.fluids import resolve_name
     from expander_sim.fluids.names import COOLPROP_ALIASES
 
+    installed = set(CP.get_global_param_string("FluidsList").split(","))
     for alias, name in COOLPROP_ALIASES.items():
-        forms = [x.strip() for x in CP.get_fluid_param_string(name, "aliases").split(",")] + [alias, alias.upper()]
+        if name not in installed:  # a fluid of a newer CoolProp than this one (R1132a: 8.1)
+            continue
+        raw = CP.get_fluid_param_string(name, "aliases").split(",")
+        # CoolProp's own spelling of the alias: one item of its list, or several joined (a name with commas)
+        forms = [",".join(raw[i:j]).strip() for i in range(len(raw)) for j in range(i + 1, min(i + 6, len(raw)) + 1)]
         accepted = []
-        for f in (f for f in forms if f.lower() == alias):
+        for f in (f for f in forms + [alias, alias.upper()] if f.lower() == alias):
             try:
                 accepted.append(CP.get_fluid_param_string(f, "name"))
             except ValueError:
                 pass
         assert name in accepted, (alias, name)
+    assert resolve_name("1,2-Dichloroethane") == "Dichloroethane" and resolve_name("C2H6") == "Ethane"
     for piece in ("1", "3", "4", "cis-1", "2-dichloroethane"):
         with pytest.raises(InputError, match="fluid"):
             resolve_name(piece)

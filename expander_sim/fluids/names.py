@@ -1,7 +1,9 @@
-"""CoolProp pure/pseudo-pure fluid names (generated from CoolProp 8.0.0 FluidsList and aliases).
+"""CoolProp pure/pseudo-pure fluid names (generated from CoolProp 8.0.0 FluidsList and aliases; R1132a and the
+aliases whose names hold commas, 1,2-dichloroethane, added from CoolProp 8.1.0).
 
 Kept as data so that name validation on the warm path needs no CoolProp import (import costs ~3 s).
-A name missing here (newer CoolProp) is still accepted if CoolProp itself knows it.
+A name missing here (a newer CoolProp's) is refused until it is added; a name here that the installed CoolProp
+lacks (R1132a before 8.1) fails when its table is built, in one line.
 """
 
 COOLPROP_NAMES: tuple[str, ...] = (
@@ -90,6 +92,7 @@ COOLPROP_NAMES: tuple[str, ...] = (
     'R113',
     'R1130(E)',
     'R1132(E)',
+    'R1132a',
     'R114',
     'R115',
     'R116',
@@ -144,16 +147,22 @@ COOLPROP_NAMES: tuple[str, ...] = (
 )
 
 # lower-cased; CoolProp's alias strings are comma lists whose items can hold commas themselves (1,2-dichloroethane):
-# the pieces such a split leaves ("1", "2-dichloroethane", "cis-1") are not aliases and are not here
-# (tests/test_fluids_errors.py checks each against CoolProp)
+# the whole names are here, the pieces a split on commas leaves ("1", "2-dichloroethane", "cis-1") are not
+# (tests/test_fluids_errors.py checks each entry against CoolProp)
 COOLPROP_ALIASES: dict[str, str] = {
+    '(e)-1,1,1,4,4,4-hexafluoro-2-butene': 'R1336mzz(E)',
+    '1,1-difluoroethene': 'R1132a',
+    '1,2-dichloroethane': 'Dichloroethane',
+    '1,2-propanediol': 'PropyleneGlycol',
     '1butene': '1-Butene',
+    '3,3,3-trifluoroprop-1-ene': 'R1243zf',
     'ar': 'Argon',
     'butane': 'n-Butane',
     'butene': '1-Butene',
     'c11': 'n-Undecane',
     'c12': 'n-Dodecane',
     'c2butene': 'cis-2-Butene',
+    'c2h6': 'Ethane',
     'c2h6o': 'Ethanol',
     'c3h8': 'n-Propane',
     'c4f10': 'n-Perfluorobutane',
@@ -162,6 +171,7 @@ COOLPROP_ALIASES: dict[str, str] = {
     'cf3i': 'R13I1',
     'ch4': 'Methane',
     'chloroethene': 'VinylChloride',
+    'cis-1,1,1,4,4,4-hexafluoro-2-butene': 'R1336mzz(Z)',
     'cl2': 'Chlorine',
     'co': 'CarbonMonoxide',
     'co2': 'CarbonDioxide',
@@ -191,6 +201,7 @@ COOLPROP_ALIASES: dict[str, str] = {
     'hexamethyldisiloxane': 'MM',
     'hexane': 'n-Hexane',
     'hfe-143m': 'HFE143m',
+    'hfo-1132a': 'R1132a',
     'hfo-1336mzz-z': 'R1336mzz(Z)',
     'hfo1123': 'R1123',
     'ibutene': 'IsoButene',
@@ -256,6 +267,7 @@ COOLPROP_ALIASES: dict[str, str] = {
     'pxylene': 'p-Xylene',
     'r-1130(e)': 'R1130(E)',
     'r-1132(e)': 'R1132(E)',
+    'r-1132a': 'R1132a',
     'r-1132e': 'R1132(E)',
     'r-1233zd(e)': 'R1233zd(E)',
     'r-1243zf': 'R1243zf',
@@ -293,8 +305,12 @@ COOLPROP_ALIASES: dict[str, str] = {
     't2butene': 'trans-2-Butene',
     'tetradecamethylhexasiloxane': 'MD4M',
     'thf': 'Tetrahydrofuran',
+    'trans-1,2-dichloroethene': 'R1130(E)',
+    'trans-1,2-difluoroethene': 'R1132(E)',
+    'trans-1-chloro-3,3,3-trifluoropropene': 'R1233zd(E)',
     'trans-12-dichloroethene': 'R1130(E)',
     'trifluoroethylene': 'R1123',
     'undecane': 'n-Undecane',
+    'vinylidenefluoride': 'R1132a',
     'xe': 'Xenon',
 }
