@@ -191,8 +191,10 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
         sm, leak_names = _with_leak_paths(sm, values)
     model_name = heat_model or spec.data.get("losses", {}).get("heat_model") or default_model(sm.info.kind)
     heat_on = bool(enabled & {"heat", "condensation"})
-    # a model named by the machine file is reported under its key, not as the --heat-model flag
-    model_field = "heat-model" if heat_model is not None else f"{spec.label}: losses.heat_model"
+    # a model named by the machine file is reported under its key, not as the --heat-model flag; the default one,
+    # named by neither, under the flag that would choose another
+    from_file = heat_model is None and spec.data.get("losses", {}).get("heat_model") is not None
+    model_field = f"{spec.label}: losses.heat_model" if from_file else "heat-model"
     if heat_model is not None and not heat_on:
         check_model(heat_model, sm.info)  # a bad name is refused even where the losses do not use it
     T_w = None
@@ -209,7 +211,9 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     except InputError as e:
         if e.field != "heat-model":
             raise
-        raise InputError(model_field, e.value, e.allowed) from None
+        default = " (this machine's default model; without wall heat, --losses leakage,friction, it runs)" \
+            if heat_model is None and not from_file else ""
+        raise InputError(model_field, e.value, e.allowed + default) from None
     ex_ref = fl.state_pT(p_exhaust, sup.T)
     reservoirs = {
         "supply": {"p": p_supply, "h": sup.h, "s": sup.s},

@@ -198,6 +198,13 @@ USER_BREAKS = [
                                                                   "close_deg": 300.0, "ramp_deg": 120.0,
                                                                   "diameter_mm": 6.0}),
      "paths[0].area.ramp_deg", "<= 60 deg"),
+    # twentieth session (a probe of user machines): a cycle the cosine volume law does not repeat over (its volume
+    # jumped at the wrap, with a run still reported converged), a window narrower than the run's grid (no flow)
+    ("cosine volume over a 500 deg cycle", _set("cycle_deg", 500.0), "chambers[0].volume.type",
+     "the cosine law repeats every 360 deg, and cycle_deg is 500"),
+    ("a 0.1 deg window", _set("paths.0.area", {"type": "trapezoid", "open_deg": 10.0, "close_deg": 10.1,
+                                               "ramp_deg": 0.05, "A_max_mm2": 28.0}),
+     "paths[0].area.close_deg", "at least 1 deg from open_deg (10)"),
     ("a name that is a path", _set("name", "../escaped"), "name", "no path separator"),
     ("a name with a newline", _set("name", "a\nb"), "name", "no path separator"),
 ]
@@ -448,3 +455,30 @@ def test_a_chamber_nothing_reaches_is_refused(tmp_path):
     with pytest.raises(InputError) as e:
         _load(tmp_path, "pdsim_piston", d)
     assert e.value.field == "pdsim_piston.toml: chambers[1]", str(e.value)
+
+
+def test_a_window_of_one_degree_between_the_old_check_grid_points_loads_and_runs(tmp_path):
+    # the load check sampled every 2 deg and refused a 0.4-1.4 deg window as "no open path to the supply"
+    from expander_sim.api import run_case
+
+    d = copy.deepcopy(_data("pdsim_piston"))
+    d["paths"][0]["area"] = {"type": "trapezoid", "open_deg": 0.4, "close_deg": 1.4, "ramp_deg": 0.5, "A_max_mm2": 28.0}
+    spec = _load(tmp_path, "pdsim_piston", d)
+    r = run_case(geometry=spec, fluid="nitrogen", p_supply=5e5, rpm=1000.0, losses="none")
+    assert r.converged and r.mass_flow_kg_s > 0
+
+
+def test_a_default_wall_model_a_plenum_cannot_feed_names_the_flag_and_the_way_out(tmp_path, capsys):
+    # a constant-volume chamber cannot feed the user machines' default Adair model: the message named a file key
+    # (losses.heat_model) the file does not have
+    from expander_sim.cli import main
+
+    d = copy.deepcopy(_data("pdsim_piston"))
+    d["chambers"][0]["volume"] = {"type": "table", "theta_deg": [0.0, 180.0], "V_cc": [20.0, 20.0]}
+    f = tmp_path / "plenum.toml"
+    f.write_text(dump(d))
+    args = ["run", "--geometry", str(f), "--fluid", "nitrogen", "--p", "5bar", "--rpm", "1000"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("expsim: error: heat-model: 'adair' is not allowed") and "--losses leakage,friction" in err
+    assert main(args + ["--losses", "leakage,friction"]) == 0

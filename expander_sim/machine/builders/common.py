@@ -190,9 +190,11 @@ class Builder:
         for inlet in spec.inlets:
             op = OperatingPoint(rpm=300.0, p_supply=10e5, p_exhaust=1.2e5, inlet=inlet, fluid_name="Nitrogen")
             cyc_deg = cls.cycle_deg(spec)
-            if cyc_deg < 32.0:  # the load check's coarse grid (2 deg) needs 16 points; so does a run's (0.25 deg)
+            if cyc_deg < 32.0:  # a machine cycle of fewer than 16 points of a 2 deg grid is no machine
                 raise InputError(f"{spec.label}: cycle_deg", cyc_deg, ">= 32 deg (a machine cycle in shaft degrees)")
-            spec.sample(op, n_grid=int(round(cyc_deg / 2.0)))
+            # on the run's own grid (0.25 deg): a port window a coarser grid steps over is one a run sees (the
+            # check runs once per file content, machine/files.check_once)
+            spec.sample(op)
 
 
 

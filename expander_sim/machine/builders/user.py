@@ -40,6 +40,12 @@ from .common import CC, D2R, MM, MM2, Builder
 
 
 # ------------------------------------------------------------------------------------- user-defined
+# the shortest port window a user machine may have: four points of the run's grid (machine/spec.py,
+# DEFAULT_DEG_PER_POINT = 0.25 deg); a 0.1 deg window fell between them and between the solver's steps, and the
+# run saw no flow at all (a relative mass residual of 1e285)
+MIN_WINDOW_DEG = 1.0
+MIN_WINDOW_RAD = math.radians(MIN_WINDOW_DEG)
+
 def _unum(d: dict, key: str, where: str, keys: dict) -> float:
     """Number ``key`` of table ``d`` (checked on load) by its declaration in ``keys``, or its default."""
     if key not in d:
@@ -55,6 +61,11 @@ def _user_volume(d, where, theta, cyc):
     t = d["type"]
     keys = USER_LAWS["volume"][t]
     if t == "cosine":
+        turns = cyc / (2.0 * math.pi)
+        if abs(turns - round(turns)) > 1e-9:  # the law repeats every revolution: the volume would jump at the wrap
+            raise InputError(f"{where}.type", "cosine", f"a volume law that repeats over the cycle: the cosine law "
+                             f"repeats every 360 deg, and cycle_deg is {cyc / D2R:g} (a whole number of revolutions, "
+                             "360, 720, ..., or a volume table over the cycle)")
         Vdead = _unum(d, "V_dead_cc", where, keys) * CC
         Vdisp = _unum(d, "V_disp_cc", where, keys) * CC
         ph = _unum(d, "phase_deg", where, keys) * D2R
@@ -90,11 +101,15 @@ def _user_area(d, where, theta, cyc):
                              f"an angle less than one cycle ({cyc / D2R:g} deg) from open_deg ({d['open_deg']:g}) and "
                              "not equal to it (below it, the window wraps across the cycle's start); an always open "
                              "path is type = \"constant\"")
+        span = math.remainder(c - o, cyc) % cyc  # the open span between the 50 % points
+        if span < MIN_WINDOW_RAD * (1.0 - 1e-9):  # 11 - 10 deg in radians is a hair under 1 deg
+            raise InputError(f"{where}.close_deg", d["close_deg"], f"an angle at least {MIN_WINDOW_DEG:g} deg from "
+                             f"open_deg ({d['open_deg']:g}): a shorter window falls between the points of the run's "
+                             "0.25 deg grid and between the solver's steps")
         if t == "cosine_window":
             k = _unum(d, "k", where, keys)
             return ports.cosine_window(theta, o, c, A_max, k, d.get("phase", keys["phase"].default), period=cyc), note
         r = _unum(d, "ramp_deg", where, keys) * D2R
-        span = math.remainder(c - o, cyc) % cyc  # the open span between the 50 % points
         if span + r > cyc:  # the closing ramp would run into the next opening: a step in the area
             raise InputError(f"{where}.ramp_deg", d["ramp_deg"], f"<= {(cyc - span) / D2R:.6g} deg (the window's "
                              f"span, {span / D2R:.6g} deg, and its ramp within one cycle)")
