@@ -474,7 +474,7 @@ def test_a_default_wall_model_a_plenum_cannot_feed_names_the_flag_and_the_way_ou
     from expander_sim.cli import main
 
     d = copy.deepcopy(_data("pdsim_piston"))
-    d["chambers"][0]["volume"] = {"type": "table", "theta_deg": [0.0, 180.0], "V_cc": [20.0, 20.0]}
+    d["chambers"][0]["volume"] = {"type": "table", "theta_deg": [0.0, 90.0, 180.0, 270.0], "V_cc": [20.0] * 4}
     f = tmp_path / "plenum.toml"
     f.write_text(dump(d))
     args = ["run", "--geometry", str(f), "--fluid", "nitrogen", "--p", "5bar", "--rpm", "1000"]
