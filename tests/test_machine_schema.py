@@ -205,6 +205,9 @@ USER_BREAKS = [
     ("a 0.1 deg window", _set("paths.0.area", {"type": "trapezoid", "open_deg": 10.0, "close_deg": 10.1,
                                                "ramp_deg": 0.05, "A_max_mm2": 28.0}),
      "paths[0].area.close_deg", "at least 1 deg from open_deg (10)"),
+    ("a window shut for 0.1 deg", _set("paths.0.area", {"type": "cosine_window", "open_deg": 0.5, "close_deg": 0.4,
+                                                        "diameter_mm": 6.0, "k": 1.0, "phase": "absolute"}),
+     "paths[0].area.close_deg", "a shorter open (or shut) spell"),
     ("a name that is a path", _set("name", "../escaped"), "name", "no path separator"),
     ("a name with a newline", _set("name", "a\nb"), "name", "no path separator"),
 ]

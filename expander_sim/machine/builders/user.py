@@ -101,11 +101,14 @@ def _user_area(d, where, theta, cyc):
                              f"an angle less than one cycle ({cyc / D2R:g} deg) from open_deg ({d['open_deg']:g}) and "
                              "not equal to it (below it, the window wraps across the cycle's start); an always open "
                              "path is type = \"constant\"")
-        span = math.remainder(c - o, cyc) % cyc  # the open span between the 50 % points
-        if span < MIN_WINDOW_RAD * (1.0 - 1e-9):  # 11 - 10 deg in radians is a hair under 1 deg
+        # the open span: between the 50 % points of a trapezoid, the zero-area ends of a cosine window
+        span = math.remainder(c - o, cyc) % cyc
+        tol = 1.0 - 1e-9  # 11 - 10 deg in radians is a hair under 1 deg
+        if span < MIN_WINDOW_RAD * tol or cyc - span < MIN_WINDOW_RAD * tol:  # open, or shut, for a moment
             raise InputError(f"{where}.close_deg", d["close_deg"], f"an angle at least {MIN_WINDOW_DEG:g} deg from "
-                             f"open_deg ({d['open_deg']:g}): a shorter window falls between the points of the run's "
-                             "0.25 deg grid and between the solver's steps")
+                             f"open_deg ({d['open_deg']:g}) either way round the cycle: a shorter open (or shut) "
+                             "spell falls between the points of the run's 0.25 deg grid and between the solver's "
+                             "steps")
         if t == "cosine_window":
             k = _unum(d, "k", where, keys)
             return ports.cosine_window(theta, o, c, A_max, k, d.get("phase", keys["phase"].default), period=cyc), note
