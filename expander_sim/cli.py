@@ -272,6 +272,9 @@ def cmd_sweep(a: argparse.Namespace) -> int:
 
     inlet = a.inlet or spec.default_inlet()
 
+    def point(kw: dict) -> str:
+        return f"{kw['fluid']} {kw['p_supply'] / 1e5:g} bar {kw['rpm']:g} rpm"
+
     def row_of(kw: dict, r) -> dict:
         return _sweep_row(kw, r, inlet, resolve_name(kw["fluid"]) if isinstance(r, SolverError) else "")
 
@@ -279,7 +282,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         kw = grid[todo[j]]
         if store is not None:
             store.append(keys[todo[j]], row_of(kw, r))
-        bar.update(f"{kw['fluid']} {kw['p_supply'] / 1e5:g} bar {kw['rpm']:g} rpm")
+        bar.update(point(kw))
 
     try:
         w = None
@@ -291,9 +294,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
                 w.writeheader()
             if isinstance(r, SolverError):
                 failures += 1
-                kw = grid[todo[j]]
-                bar.note(f"expsim: warning: point {kw['fluid']} {kw['p_supply'] / 1e5:g} bar {kw['rpm']:g} rpm "
-                         f"failed (its row carries the error): {r}")
+                bar.note(f"expsim: warning: point {point(grid[todo[j]])} failed (its row carries the error): {r}")
             if w is not None:  # stdout: rows in the sweep's order as soon as their predecessors are done
                 w.writerow(row_of(grid[todo[j]], r))
                 sys.stdout.flush()

@@ -16,6 +16,11 @@ from typing import Callable
 from .errors import InputError
 
 
+def _unusable(field: str, path, e: OSError, how: str) -> InputError:
+    """The one line for a table the system will not let this user ``how`` (read and write, write)."""
+    return InputError(field, str(path), f"a file this user can {how} ({e.strerror})")
+
+
 def fsync_dir(path: Path) -> None:
     """Make a rename inside directory ``path`` durable (where the platform allows it)."""
     try:
@@ -47,7 +52,7 @@ class AppendLog:
         except FileNotFoundError:
             mode = None
         except OSError as e:
-            raise InputError(field, str(path), f"a file this user can read and write ({e.strerror})") from None
+            raise _unusable(field, path, e, "read and write") from None
         if mode is not None and not stat.S_ISREG(mode):
             # a device, a pipe or a directory: reading it as a table could block, or never end (/dev/zero)
             raise InputError(field, str(path), "a regular file: a new path or a file written by expsim")
@@ -66,7 +71,7 @@ class AppendLog:
             raise InputError(field, str(path), f"a new file or a text file written by expsim (byte {e.start} is not "
                              "UTF-8)") from None
         except OSError as e:
-            raise InputError(field, str(path), f"a file this user can read and write ({e.strerror})") from None
+            raise _unusable(field, path, e, "read and write") from None
         cut = text[text.rfind("\n") + 1:]
         whole = text[: len(text) - len(cut)]
         ours(whole, cut)
@@ -78,12 +83,12 @@ class AppendLog:
                     f.flush()
                     os.fsync(f.fileno())
             except OSError as e:
-                raise InputError(field, str(path), f"a file this user can write ({e.strerror})") from None
+                raise _unusable(field, path, e, "write") from None
         self.text = whole
         try:
             self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         except OSError as e:  # a directory that takes no new files (/proc), a read-only file system, no permission
-            raise InputError(field, str(path), f"a file this user can write ({e.strerror})") from None
+            raise _unusable(field, path, e, "write") from None
 
     def write(self, text: str) -> None:
         """Append ``text`` (whole lines) with one system call, then fsync."""

@@ -128,18 +128,13 @@ def cmd_validate(a: argparse.Namespace) -> int:
 
     if a.cross:
         return cmd_cross(a)
-    if a.fit_fluid is not None:
-        raise InputError("fit-fluid", a.fit_fluid, "a fluid of a --cross run (it has no meaning without --cross)")
-    if a.checkpoint is not None:
-        raise InputError("checkpoint", a.checkpoint, "a file of a --cross run (it has no meaning without --cross)")
-    if a.in_sample:
-        raise InputError("in-sample", True, "a --cross run (it has no meaning without --cross)")
-    if a.max_evals is not None:
-        raise InputError("max-evals", a.max_evals, "a budget of a --cross run's refits (it has no meaning without "
-                         "--cross)")
-    if a.targets is not None:
-        raise InputError("targets", a.targets, "the targets of a --cross run's refits (it has no meaning without "
-                         "--cross)")
+    for flag, value, what in (("fit-fluid", a.fit_fluid, "a fluid of a --cross run"),
+                              ("checkpoint", a.checkpoint, "a file of a --cross run"),
+                              ("in-sample", a.in_sample or None, "a --cross run"),
+                              ("max-evals", a.max_evals, "a budget of a --cross run's refits"),
+                              ("targets", a.targets, "the targets of a --cross run's refits")):
+        if value is not None:  # a flag of the cross-validation alone
+            raise InputError(flag, value, f"{what} (it has no meaning without --cross)")
     if a.plots is not None:
         check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
     check_machines(a.machine)

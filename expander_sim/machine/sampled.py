@@ -8,6 +8,8 @@ import numpy as np
 
 from ..geometry.info import MachineInfo
 
+DEFAULT_DEG_PER_POINT = 0.25  # a run's grid resolution [shaft deg], 1440 points per 360 deg
+
 
 @dataclass
 class OperatingPoint:

@@ -20,11 +20,10 @@ from ..parameter import Parameter, check_range, is_number
 from .builders import BUILDERS
 from .files import FileNumbers, calibration_entry, check_once, find_valve_file, load_valve_file, read_toml, valve_label
 from .locations import geometries_dir, timings_dir
-from .sampled import OperatingPoint, SampledMachine
+from .sampled import DEFAULT_DEG_PER_POINT, OperatingPoint, SampledMachine
 from .file_check import check_machine_file
 from .schema import ALL, RPM_RANGE
 
-DEFAULT_DEG_PER_POINT = 0.25  # grid resolution [shaft deg], 1440 points per 360 deg
 
 
 # ----------------------------------------------------------------------------------------- the spec

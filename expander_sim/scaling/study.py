@@ -111,17 +111,16 @@ def run_point(task: dict) -> dict:
             opt = optimise_timing(spec, kw["fluid"], kw["p_supply"], kw["rpm"], objective=task["objective"],
                                   max_evaluations=task.get("max_evaluations", 30), **rest)
             r, evals, conv, how = opt.result, opt.evaluations, opt.converged, f"optimised ({opt.optimiser})"
-            why = None if conv else (r.get("convergence_reason") or f"the timing optimiser ({opt.optimiser}) did not "
-                                     f"converge in {evals} evaluations")
+            why = f"the timing optimiser ({opt.optimiser}) did not converge in {evals} evaluations"
             kw.update({k: getattr(opt, k) for k in opt.variables})   # the breakdown runs the same timing
             kw["inlet"] = opt.inlet
         else:
             r, evals, how = run_case(**kw).to_dict(), 1, "thesis table or --open/--close"
-            conv = bool(r["converged"])
-            why = r.get("convergence_reason")
+            conv, why = bool(r["converged"]), None
         rec = _record(task, r, spec.name)
-        rec.update(timing=how, evaluations=evals, converged=conv and rec["converged"], error=None,
-                   convergence_reason=None if conv and rec["converged"] else why or r.get("convergence_reason"))
+        converged = conv and rec["converged"]  # the run's reason first, else the search's
+        rec.update(timing=how, evaluations=evals, converged=converged, error=None,
+                   convergence_reason=None if converged else r.get("convergence_reason") or why)
         if set(r["losses"]) == {"heat", "condensation", "leakage", "friction"}:
             b = loss_breakdown(kw, r)
             rec["loss_fractions"] = b["loss_fractions"]

@@ -34,17 +34,17 @@ import numpy as np
 from ...errors import InputError
 from ...geometry import ports, user as ug
 from ...geometry.info import MachineInfo, MachineKind
-from ..sampled import FlowPathSample, SampledMachine
+from ..sampled import DEFAULT_DEG_PER_POINT, FlowPathSample, SampledMachine
 from ..schema import TOP, USER_ITEMS, USER_LAWS, check_number
 from .common import CC, D2R, MM, MM2, Builder
 
 
 # ------------------------------------------------------------------------------------- user-defined
-# the shortest port window a user machine may have: four points of the run's grid (machine/spec.py,
-# DEFAULT_DEG_PER_POINT = 0.25 deg); a 0.1 deg window fell between them and between the solver's steps, and the
-# run saw no flow at all (a relative mass residual of 1e285)
-MIN_WINDOW_DEG = 1.0
+# the shortest port window a user machine may have: four points of the run's grid; a 0.1 deg window fell between
+# them and between the solver's steps, and the run saw no flow at all (a relative mass residual of 1e285)
+MIN_WINDOW_DEG = 4 * DEFAULT_DEG_PER_POINT
 MIN_WINDOW_RAD = math.radians(MIN_WINDOW_DEG)
+
 
 def _unum(d: dict, key: str, where: str, keys: dict) -> float:
     """Number ``key`` of table ``d`` (checked on load) by its declaration in ``keys``, or its default."""
@@ -107,8 +107,8 @@ def _user_area(d, where, theta, cyc):
         if span < MIN_WINDOW_RAD * tol or cyc - span < MIN_WINDOW_RAD * tol:  # open, or shut, for a moment
             raise InputError(f"{where}.close_deg", d["close_deg"], f"an angle at least {MIN_WINDOW_DEG:g} deg from "
                              f"open_deg ({d['open_deg']:g}) either way round the cycle: a shorter open (or shut) "
-                             "spell falls between the points of the run's 0.25 deg grid and between the solver's "
-                             "steps")
+                             f"spell falls between the points of the run's {DEFAULT_DEG_PER_POINT:g} deg grid and "
+                             "between the solver's steps")
         if t == "cosine_window":
             k = _unum(d, "k", where, keys)
             return ports.cosine_window(theta, o, c, A_max, k, d.get("phase", keys["phase"].default), period=cyc), note
