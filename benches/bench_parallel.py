@@ -26,11 +26,13 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-# 2 pressures x 20 low speeds of the Wankel on steam: 40 points of ~0.5-3 s each, a low-speed map. Points
-# of this size keep the fixed ~1 s of a process start (imports, kernels from the disk cache: the cold-start
-# work, not the executor's) from hiding how the executor scales
-DEFAULT_P = ["8bar", "10bar"]
-DEFAULT_RPM = "100:575:25"
+# a speed-pressure map of the Wankel on steam, 4 pressures x 100 speeds: 400 points of ~35-100 ms each, 15-25 s
+# on one core. The map's work must dwarf the fixed ~1 s of a process start (imports, Numba's start-up, the
+# kernels from the disk cache: the cold-start work, not the executor's), or the benchmark measures that start:
+# the 40-point low-speed map this used to run (2 pressures x 20 speeds, 100:575:25) took 0.5-3 s a point when
+# it was chosen and takes ~45 ms now, 2.9 s in all on one core, 1 s of it the start (--jobs 2: 1.3x)
+DEFAULT_P = ["6bar", "8bar", "10bar", "12bar"]
+DEFAULT_RPM = "100:1090:10"
 
 
 def _env() -> dict:

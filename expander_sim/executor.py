@@ -98,6 +98,26 @@ def _call(fn: Callable, arg: Any) -> Any:
         return _Raised(e)
 
 
+def _call_chunk(fn: Callable, args: list) -> list:
+    """Worker side of a dask task: a run of consecutive calls (see :func:`dask_chunk`)."""
+    return [_call(fn, a) for a in args]
+
+
+#: the most calls one dask task carries. A task costs the scheduler, its worker and the caller ~1-2 ms of
+#: CPU each way (measured: 400 tasks of 45 ms on a LocalCluster of two took 2-3 s longer than the same
+#: points on two forked workers, the cluster's processes sharing the cores with the workers)
+DASK_CHUNK_MAX = 8
+#: tasks per worker the chunks leave at least, so that the last ones still balance the workers' loads
+DASK_TASKS_PER_WORKER = 16
+
+
+def dask_chunk(n_calls: int, n_workers: int) -> int:
+    """Calls per dask task: one while there are few calls per worker (calibration's evaluations, a short
+    sweep), up to :data:`DASK_CHUNK_MAX` for a long sweep."""
+    per = n_calls // max(1, n_workers * DASK_TASKS_PER_WORKER)
+    return max(1, min(DASK_CHUNK_MAX, per))
+
+
 def _worker_init() -> None:
     """Pool initializer. Ctrl-C reaches the whole process group: only the caller acts on it (it stops the
     pool), so a worker ignores it. A worker must not outlive a caller killed with SIGKILL (Linux prctl)."""
@@ -230,12 +250,19 @@ class Executor:
             except (OSError, TimeoutError, ValueError) as e:
                 raise InputError("scheduler", self.scheduler,
                                  f"the address of a running dask scheduler ({e})") from None
-        # pure=False: every point is computed, never deduplicated by dask's own task keys
-        futs = self._client.map(_call, [fn] * len(args), args, pure=False)
-        index = {f.key: i for i, f in enumerate(futs)}
         try:
-            for f in as_completed(futs):
-                yield index[f.key], f.result()
+            n_workers = sum(self._client.nthreads().values())
+        except Exception:  # noqa: BLE001 - the answer only sizes the tasks
+            n_workers = 1
+        k = dask_chunk(len(args), n_workers)
+        starts = list(range(0, len(args), k))
+        # pure=False: every point is computed, never deduplicated by dask's own task keys
+        futs = self._client.map(_call_chunk, [fn] * len(starts), [args[s:s + k] for s in starts], pure=False)
+        index = {f.key: s for f, s in zip(futs, starts)}
+        try:
+            for f, rs in as_completed(futs, with_results=True):
+                for j, r in enumerate(rs):
+                    yield index[f.key] + j, r
         finally:
             self._client.cancel(futs)
 

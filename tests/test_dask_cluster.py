@@ -84,3 +84,25 @@ def test_an_unreachable_scheduler_is_an_input_error(capsys, monkeypatch):
     rc = main(ARGS + ["--scheduler", "tcp://127.0.0.1:9", "--quiet"])
     err = capsys.readouterr().err
     assert rc == 2 and "scheduler" in err
+
+
+def _square_or_fail(x: int) -> int:
+    if x == 77:
+        raise ValueError("seventy-seven")
+    return x * x
+
+
+@pytest.mark.slow  # an end-to-end run (real processes or a full study)
+def test_chunked_tasks_keep_the_order_and_the_error_position(cluster):
+    from expander_sim.executor import Executor, dask_chunk
+
+    n = 200
+    assert dask_chunk(n, 2) > 1  # long enough that one task carries several calls
+    with Executor(scheduler=cluster.scheduler_address) as ex:
+        assert ex.map(_square_or_fail, range(70)) == [x * x for x in range(70)]
+        got, done = [], {}
+        with pytest.raises(ValueError, match="seventy-seven"):
+            for r in ex.imap(_square_or_fail, range(n), on_done=done.__setitem__):
+                got.append(r)
+        assert got == [x * x for x in range(77)]  # every result before the failing call, in order
+        assert all(done[i] == i * i for i in done) and 77 not in done

@@ -134,3 +134,14 @@ def test_rerunning_a_finished_sweep_leaves_its_file_as_it_was(tmp_path, capsys):
     assert main(args[:-4] + ["--rpm", "300,200,400", "--out", str(out)]) == 0  # one new point only
     lines = out.read_text().splitlines()
     assert lines[1:3] == first.decode().splitlines()[1:3] and len(lines) == 4
+
+
+def test_dask_tasks_carry_one_call_while_calls_are_few_and_at_most_the_cap():
+    from expander_sim.executor import DASK_CHUNK_MAX, DASK_TASKS_PER_WORKER, dask_chunk
+
+    assert dask_chunk(10, 2) == 1 and dask_chunk(0, 0) == 1  # calibration's evaluations, a short sweep
+    assert dask_chunk(2 * DASK_TASKS_PER_WORKER * 3, 2) == 3
+    assert dask_chunk(10**6, 2) == DASK_CHUNK_MAX
+    for n, w in ((40, 2), (400, 2), (5000, 16)):  # every worker still gets many tasks
+        k = dask_chunk(n, w)
+        assert k == 1 or -(-n // k) >= w * DASK_TASKS_PER_WORKER
