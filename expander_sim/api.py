@@ -60,7 +60,7 @@ def run_case(geometry: str = "wankel", fluid: str = "steam", p_supply: float = 1
     the same cyclic steady state within the convergence tolerances, in fewer cycles.
     """
     kw = dict(locals())
-    return run_case_state(**kw)[0]
+    return _run(want_state=False, **kw)[0]
 
 
 @dataclass(frozen=True)
@@ -112,6 +112,13 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
                    **case_kw) -> tuple[Result, RunState]:
     """:func:`run_case` (same keywords) and its :class:`RunState`, to start nearby cases from. A case the
     same as ``start``'s (:func:`case_digest`) is that run: its Result, not solved again."""
+    return _run(start, traces, settings, progress, T_ambient, True, **case_kw)
+
+
+def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, progress: Callable | None,
+         T_ambient: float | None, want_state: bool, **case_kw) -> tuple[Result, RunState | None]:
+    """:func:`run_case_state`; without ``want_state`` (:func:`run_case`, which drops the state) its digests,
+    a hash of the kernel arrays (0.2-0.4 ms a case), are only computed to compare with a ``start``'s."""
     t0 = time.perf_counter()
     if settings is not None and not isinstance(settings, SolverSettings):
         raise InputError("settings", type(settings).__name__, "a SolverSettings")
@@ -133,8 +140,10 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
     start_background_compile()  # a first run after install: the cycle kernels compile meanwhile
     case = assemble(**case_kw)
     options = (traces, settings or SolverSettings(), T_ambient)
-    solve_digest = cycle_digest(case, options)
-    digest = case_digest(case, options, solve_digest)
+    solve_digest = digest = ""
+    if want_state or start is not None:
+        solve_digest = cycle_digest(case, options)
+        digest = case_digest(case, options, solve_digest)
     if start is not None and digest == start.digest:
         return start.result, start
     sup, n = case.supply, case.sm.n_ch
@@ -184,6 +193,8 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
         torque_f = friction_of(res, T_w)
     motored = motored_torque(case.sm.info, case.friction_params) if has_friction(case) else 0.0
     result = make_result(case, res, torque_f, time.perf_counter() - t0, traces, T_w, balance, motored)
+    if not want_state:
+        return result, None
     return result, RunState(WarmStart.of(res, T_w if case.wall_solved else None,
                                          balance.get("wall_balance_slope_W_K")), digest, result, solve_digest, res)
 
