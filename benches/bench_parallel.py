@@ -7,9 +7,9 @@ prints numbers. With ``--json`` the last stdout line is one JSON object: ``point
 ``jobsN_s``, ``jobs``, ``dask_s`` (its workers cold: the first sweep sent to a new cluster), ``dask_preload_s``
 (the same on a cluster whose workers were started with ``--preload expander_sim.dask_worker``, as a standing
 cluster's are after its first sweep) and ``identical`` (true when every table holds the same rows, every column
-but the per-point wall time compared as written); with ``--repeats R`` the three runs are repeated R times
-in turn (jobs 1, jobs N, dask, jobs 1, ...) and the times are the medians, their ranges printed (a shared
-virtual machine's speed drifts by tens of per cent within minutes: one run of each can mislead).
+but the per-point wall time compared as written); the runs are repeated ``--repeats R`` times in turn (jobs 1,
+jobs N, dask, jobs 1, ...; default 3) and the times are the medians, their ranges printed (a shared virtual
+machine's speed drifts by tens of per cent within minutes: one run of each can mislead).
 """
 from __future__ import annotations
 
@@ -76,7 +76,7 @@ def main() -> int:
     ap.add_argument("--fluid", default="steam")
     ap.add_argument("--p", action="append", help=f"supply pressures (default {' '.join(DEFAULT_P)})")
     ap.add_argument("--rpm", default=DEFAULT_RPM, help=f"speeds (default {DEFAULT_RPM})")
-    ap.add_argument("--repeats", type=int, default=1, help="rounds of the three runs, in turn (medians)")
+    ap.add_argument("--repeats", type=int, default=3, help="rounds of the runs, in turn (medians; default 3)")
     ap.add_argument("--json", action="store_true", help="last line: one JSON object")
     a = ap.parse_args()
     if a.repeats < 1:
