@@ -105,7 +105,10 @@ def _call_chunk(fn: Callable, args: list) -> list:
 
 #: the most calls one dask task carries. A task costs the scheduler, its worker and the caller ~1-2 ms of
 #: CPU each way (measured: 400 tasks of 45 ms on a LocalCluster of two took 2-3 s longer than the same
-#: points on two forked workers, the cluster's processes sharing the cores with the workers)
+#: points on two forked workers, the cluster's processes sharing the cores with the workers). A task's results
+#: come back together: a sweep stopped part-way runs again, on resume, the points of the tasks it had in flight.
+#: Sizing tasks by the time their calls take instead (submitted as results come in) was tried: the caller's
+#: submissions during the sweep cost the workers' cores more than they saved (200 points 7.6 against 7.1 s)
 DASK_CHUNK_MAX = 8
 #: tasks per worker the chunks leave at least, so that the last ones still balance the workers' loads
 DASK_TASKS_PER_WORKER = 16
