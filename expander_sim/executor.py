@@ -108,7 +108,8 @@ def _call_chunk(fn: Callable, args: list) -> list:
 #: points on two forked workers, the cluster's processes sharing the cores with the workers). A task's results
 #: come back together: a sweep stopped part-way runs again, on resume, the points of the tasks it had in flight.
 #: Sizing tasks by the time their calls take instead (submitted as results come in) was tried: the caller's
-#: submissions during the sweep cost the workers' cores more than they saved (200 points 7.6 against 7.1 s)
+#: submissions during the sweep cost the workers' cores more than they saved (200 points, two pairs: 7.6, 6.4 s
+#: against 7.1, 5.2 s)
 DASK_CHUNK_MAX = 8
 #: tasks per worker the chunks leave at least, so that the last ones still balance the workers' loads
 DASK_TASKS_PER_WORKER = 16
