@@ -118,7 +118,7 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
 def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, progress: Callable | None,
          T_ambient: float | None, want_state: bool, **case_kw) -> tuple[Result, RunState | None]:
     """:func:`run_case_state`; without ``want_state`` (:func:`run_case`, which drops the state) its digests,
-    a hash of the kernel arrays (0.2-0.4 ms a case), are only computed to compare with a ``start``'s."""
+    a hash of the kernel arrays (0.1-0.6 ms a case), are only computed to compare with a ``start``'s."""
     t0 = time.perf_counter()
     if settings is not None and not isinstance(settings, SolverSettings):
         raise InputError("settings", type(settings).__name__, "a SolverSettings")

@@ -117,8 +117,11 @@ DASK_TASKS_PER_WORKER = 16
 
 def dask_chunk(n_calls: int, n_workers: int) -> int:
     """Calls per dask task: one while there are few calls per worker (calibration's evaluations, a short
-    sweep), up to :data:`DASK_CHUNK_MAX` for a long sweep."""
-    per = n_calls // max(1, n_workers * DASK_TASKS_PER_WORKER)
+    sweep) or no worker has joined yet (how many will is unknown), up to :data:`DASK_CHUNK_MAX` for a long
+    sweep."""
+    if n_workers < 1:
+        return 1
+    per = n_calls // (n_workers * DASK_TASKS_PER_WORKER)
     return max(1, min(DASK_CHUNK_MAX, per))
 
 
@@ -257,7 +260,7 @@ class Executor:
         try:
             n_workers = sum(self._client.nthreads().values())
         except Exception:  # noqa: BLE001 - the answer only sizes the tasks
-            n_workers = 1
+            n_workers = 0
         k = dask_chunk(len(args), n_workers)
         starts = list(range(0, len(args), k))
         # pure=False: every point is computed, never deduplicated by dask's own task keys

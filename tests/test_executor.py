@@ -140,6 +140,7 @@ def test_dask_tasks_carry_one_call_while_calls_are_few_and_at_most_the_cap():
     from expander_sim.executor import DASK_CHUNK_MAX, DASK_TASKS_PER_WORKER, dask_chunk
 
     assert dask_chunk(10, 2) == 1 and dask_chunk(0, 0) == 1  # calibration's evaluations, a short sweep
+    assert dask_chunk(1000, 0) == 1  # no worker joined yet: how many will is unknown
     assert dask_chunk(2 * DASK_TASKS_PER_WORKER * 3, 2) == 3
     assert dask_chunk(10**6, 2) == DASK_CHUNK_MAX
     for n, w in ((40, 2), (400, 2), (5000, 16)):  # every worker still gets many tasks
