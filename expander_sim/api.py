@@ -9,6 +9,7 @@ import hashlib
 import inspect
 import os
 import time
+from collections.abc import Iterable as _AnyIterable, Mapping
 from dataclasses import dataclass, replace
 from typing import Callable, Iterable, Iterator
 
@@ -129,6 +130,13 @@ def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, 
         raise InputError("params", params, "a dict of calibration parameter names to values")
     if not isinstance(case_kw.get("calibrated", True), bool):
         raise InputError("calibrated", case_kw["calibrated"], "True or False")
+    if not isinstance(traces, (bool, np.bool_)):  # "no" is truthy: a silent guess
+        raise InputError("traces", traces, "True or False")
+    traces = bool(traces)
+    if progress is not None and not callable(progress):
+        raise InputError("progress", progress, "a function progress(cycle, figures), or None")
+    if start is not None and not isinstance(start, RunState):
+        raise InputError("start", type(start).__name__, "a RunState, from run_case_state of a nearby case")
     for k, flag in _NUMBERS.items():  # a numpy scalar as a float: float32 arithmetic would reach the arrays
         v = case_kw.get(k)
         if isinstance(v, (str, bool)):  # "300" or True taken for a number would be a silent guess
@@ -147,6 +155,11 @@ def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, 
     if start is not None and digest == start.digest:
         return start.result, start
     sup, n = case.supply, case.sm.n_ch
+    if start is not None and ((start.result.geometry, start.result.fluid) != (case.spec.name, case.fluid.name)
+                              or start.warm.chambers.shape != case.y0.shape):
+        # its chamber states mean nothing here (another machine's chambers, another fluid's energies)
+        raise InputError("start", f"a run of {start.result.geometry} on {start.result.fluid}",
+                         f"a run of this case's machine and fluid ({case.spec.name} on {case.fluid.name})")
 
     def solve_at(T_w: float | None, warm: CycleResult | None = None,
                  wall_step: Callable | None = None) -> CycleResult:
@@ -268,6 +281,11 @@ _CASE_KEYS = frozenset(inspect.signature(run_case).parameters)
 _RUN_ONLY = ("traces", "settings", "progress", "T_ambient", "start")
 
 
+def _kind(v: object) -> str:
+    """How a message shows a value of the wrong kind: a scalar as itself, a container by its type."""
+    return v if v is None or isinstance(v, (str, int, float)) else f"a {type(v).__name__}"
+
+
 def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None = None,
           progress: Callable[[int, dict | SolverError], None] | None = None, errors: str = "raise",
           **common) -> Iterator[dict | SolverError]:
@@ -284,7 +302,18 @@ def sweep(cases: Iterable[dict], jobs: int | None = None, scheduler: str | None 
         raise InputError("errors", errors, "raise or yield")
     from .executor import Executor
 
-    kws = [{**common, **c} for c in cases]
+    if progress is not None and not callable(progress):
+        raise InputError("progress", progress, "a function progress(i, result), or None")
+    if isinstance(cases, (Mapping, str, bytes)) or not isinstance(cases, _AnyIterable):
+        raise InputError("cases", _kind(cases), "an iterable of dicts of run_case keywords, one per point")
+    kws = []
+    for i, c in enumerate(cases):
+        if not isinstance(c, Mapping):
+            raise InputError(f"cases[{i}]", _kind(c), "a dict of run_case keywords")
+        if "progress" in c:  # a point runs in a worker: its callback would be called there, if it pickled
+            raise InputError(f"cases[{i}]: progress", c["progress"], "no per-point progress (sweep's own progress= "
+                             "is called as each point finishes)")
+        kws.append({**common, **c})
     for kw in kws:  # a key run_case does not take is a typo in the data: named before any point runs
         unknown = sorted(set(kw) - _CASE_KEYS)
         if unknown:

@@ -158,3 +158,39 @@ def test_numbers_a_float_cannot_hold_and_unknown_case_keys_are_one_input_error()
         assert e.value.field == flag
     with pytest.raises(InputError, match="case key: 'foo'"):
         list(sweep([{"geometry": "uniflow", "foo": 1}], jobs=1))
+
+
+def test_starts_callbacks_and_cases_of_the_wrong_kind_are_one_input_error():
+    """A third API probe (twenty-first session): these raised ValueError (broadcast), AttributeError,
+    TypeError or OverflowError deep inside, or a SolverError blaming the table for another fluid's start."""
+    from expander_sim.api import run_case_near, run_case_state, sweep
+
+    kw = dict(geometry="uniflow", inlet="solenoid", fluid="nitrogen", p_supply=10e5, rpm=300.0)
+    _r, own = run_case_state(**kw)
+    _r, wankel = run_case_state(geometry="wankel", fluid="nitrogen", p_supply=5e5, rpm=600.0, losses="none")
+    _r, steam = run_case_state(**{**kw, "fluid": "steam"})
+    for start in (wankel, steam):  # another machine's chambers, another fluid's energies
+        with pytest.raises(InputError) as e:
+            run_case(**kw, start=start)
+        assert e.value.field == "start" and "uniflow on Nitrogen" in str(e.value)
+        with pytest.raises(InputError):
+            run_case_near(start, **kw)  # a caller's mistake, not a failed solve to retry cold
+    with pytest.raises(InputError, match="RunState"):
+        run_case(**kw, start="x")
+    assert run_case(**{**kw, "rpm": 320.0}, start=own).converged  # a nearby case of the same machine and fluid
+    for extra, field in ((dict(progress=5), "progress"), (dict(traces="no"), "traces")):
+        with pytest.raises(InputError) as e:
+            run_case(**kw, **extra)
+        assert e.value.field == field
+    with pytest.raises(InputError) as e:
+        SolverSettings(max_rhs=10**30)
+    assert e.value.field == "settings.max_rhs"
+    common = {k: v for k, v in kw.items() if k != "rpm"}
+    for cases, field in (({"rpm": 300.0}, "cases"), (5, "cases"), ("rpm", "cases"), ([None], "cases[0]"),
+                         ([{"progress": print}], "cases[0]: progress")):
+        with pytest.raises(InputError) as e:
+            list(sweep(cases, jobs=1, **common))
+        assert e.value.field == field
+    with pytest.raises(InputError) as e:
+        list(sweep([{"rpm": 300.0}], jobs=1, progress=3, **common))
+    assert e.value.field == "progress"

@@ -43,6 +43,31 @@ def test_bad_ranges():
         get_fluid("steam", T_max=float("nan"))
 
 
+def test_ranges_beyond_the_equation_of_state_are_refused_before_a_build(tmp_path, monkeypatch):
+    """CoolProp extrapolates past its equation of state's range instead of failing: a table to 1e12 Pa was built."""
+    monkeypatch.setenv("EXPSIM_CACHE", str(tmp_path))
+    for kw, field in ((dict(p_max=1e12), "p_max"), (dict(T_max=5000.0), "T_max")):
+        with pytest.raises(InputError) as ei:
+            get_fluid("nitrogen", n_grid=8, **kw)
+        assert ei.value.field == field
+        _one_line(ei.value)
+    assert not list(tmp_path.rglob("*.npz"))
+
+
+def test_the_scalar_helpers_take_one_finite_number():
+    import numpy as np
+
+    w = get_fluid("steam")
+    for bad in (float("nan"), True, None, "1e5", np.array([1e5, 2e5]), 10**400, complex(1e5, 0)):
+        for f in (w.s_range, w.T_single_phase_min):
+            with pytest.raises(InputError) as ei:
+                f(bad)
+            assert ei.value.field == "p"
+    assert w.s_range(np.float64(1e5)) == w.s_range(1e5)
+    with pytest.raises(InputError):  # an empty array, on a blend without a tabulated dome
+        get_fluid("R404A").state_px([], [])
+
+
 @pytest.mark.parametrize("name", ["steam", "nitrogen"])
 def test_state_outside_table(name):
     fl = get_fluid(name)

@@ -128,3 +128,19 @@ def test_latent_heat_of_the_film_against_the_steam_tables():
     assert latent_heat(steam, 373.15) == pytest.approx(2256.4e3, rel=3e-3)
     assert latent_heat(steam, 423.15) == pytest.approx(2113.8e3, rel=3e-3)
     assert latent_heat(get_fluid("nitrogen"), 300.0) == 0.0
+
+
+def test_a_zero_outer_diameter_is_refused_and_a_zero_area_is_an_insulated_surface():
+    """The diameter is the natural-convection correlation's length: 0 divided by zero and ended in a T-wall
+    error the user never typed (an API probe, twenty-first session)."""
+    import pytest
+
+    from expander_sim.errors import InputError
+
+    sec = {"outer_area_m2": 0.02, "outer_diameter_m": 0.036, "emissivity": 0.2, "UA_mount_W_K": 0.1}
+    for d in (0.0, -0.0):
+        with pytest.raises(InputError) as e:
+            wb.outer_surface({"wall_balance": {**sec, "outer_diameter_m": d}})
+        assert e.value.field.endswith("wall_balance.outer_diameter_m")
+    outer = wb.outer_surface({"wall_balance": {**sec, "outer_area_m2": 0.0}})
+    assert wb.ambient_loss_W(400.0, 300.0, outer) == pytest.approx(0.1 * 100.0)  # the mount's conductance alone

@@ -209,6 +209,13 @@ def build_table(name: str, ranges: dict, n_grid: int) -> FluidTable:
     if not (0.0 < p_min < p_max):
         raise InputError("p_min", p_min, f"0 < p_min < p_max = {p_max} Pa")
     p_lo, p_hi = 0.8 * p_min, 1.1 * p_max
+    # beyond its equation of state's range CoolProp still returns numbers (extrapolated), not an error
+    p_eos, T_eos = AS.pmax(), AS.Tmax()
+    if p_hi > p_eos:
+        raise InputError("p_max", p_max, f"<= {p_eos / 1.1:.4g} Pa (the table ends at 1.1 p_max, within the range of "
+                         f"{name}'s equation of state, {p_eos:.4g} Pa)")
+    if T_max > T_eos:
+        raise InputError("T_max", T_max, f"<= {T_eos:.6g} K (the range of {name}'s equation of state)")
     try:
         p_tr = eos.sat_T(Ttr, 1.0)[0]
     except ValueError:

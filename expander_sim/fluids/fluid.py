@@ -142,6 +142,14 @@ def _arrays(names: tuple[str, ...], *args):
     return [np.ascontiguousarray(a).ravel() for a in arrs], shape
 
 
+def _scalar(name: str, v) -> float:
+    """One finite real number (a 0-d array or numpy scalar too) as a float, else the InputError naming it."""
+    (a,), shape = _arrays((name,), v)
+    if shape != () or not np.isfinite(a[0]):
+        raise InputError(name, v if shape == () else f"an array of shape {shape}", "one finite real number")
+    return float(a[0])
+
+
 class Fluid:
     """Real-fluid properties of one fluid from its tables (CoolProp HEOS reference, Bell et al. 2014,
     DOI 10.1021/ie4033999; IAPWS-95 for water). Build with :func:`expander_sim.fluids.get_fluid`.
@@ -252,8 +260,9 @@ class Fluid:
         line, or in gas-mode tables above the tabulated dome the isentrope through its top): the bound
         state_pT checks. InputError if p is outside the table."""
         t = self.table
+        p = _scalar("p", p)
         if not (t.p_lo <= p <= t.p_hi):
-            raise InputError("p", float(p), f"in [{t.p_lo:.6g}, {t.p_hi:.6g}] Pa")
+            raise InputError("p", p, f"in [{t.p_lo:.6g}, {t.p_hi:.6g}] Pa")
         s_lo, _ = _s_bounds(t, float(np.log(p)), False)
         return float(ps_all_called(t, float(p), s_lo)[2])
 
@@ -262,6 +271,9 @@ class Fluid:
         pressures: from the liquid line where the wet region is tabulated (a blend tabulated as vapour
         only, like R404A, from its dew line) to T_max."""
         t = self.table
+        p = _scalar("p", p)
+        if not p > 0.0:
+            raise InputError("p", p, "a pressure > 0 Pa")
         lo, hi = _s_bounds(t, float(np.log(min(max(p, t.p_lo), t.p_hi))), True)
         return float(lo), float(hi)
 
@@ -269,8 +281,8 @@ class Fluid:
         t = self.table
         bad = ~((pp >= t.p_lo * (1 - 1e-12)) & (pp <= t.p_dome * (1 + 1e-12)))
         if np.any(bad) or not t.has_dome:
-            v = pp[bad][0] if np.any(bad) else pp[0]
-            raise InputError("p", float(v), f"a saturation pressure of {self.name} in "
+            v = float(pp[bad][0]) if np.any(bad) else (float(pp[0]) if pp.size else "an empty array")
+            raise InputError("p", v, f"a saturation pressure of {self.name} in "
                              f"[{t.p_lo:.6g}, {t.p_dome:.6g}] Pa" + ("" if t.has_dome else " (no dome tabulated)"))
 
     def state_px(self, p, x) -> dict:

@@ -117,8 +117,10 @@ def outer_surface(machine_data: dict) -> dict:
         if key not in sec:
             raise InputError(f"machine file: wall_balance.{key}", "missing", "a number with its source")
         v = sec[key]
+        # the diameter is the natural-convection correlation's length: 0 divides by zero (an area of 0 is an
+        # insulated surface, its loss the mount's alone)
         out[key] = check_range(f"machine file: wall_balance.{key}", v.get("value") if isinstance(v, dict) else v,
-                               0.0, 10.0 if key != "emissivity" else 1.0)
+                               0.0, 10.0 if key != "emissivity" else 1.0, lo_open=key == "outer_diameter_m")
     return out
 
 

@@ -17,6 +17,10 @@ from .state import COL_P, COL_T, COL_X, N_COL, Layout
 from .symmetry import rotational_symmetry
 
 
+#: the largest count a setting may hold: the kernels take them as 64-bit integers
+MAX_COUNT = 10**15
+
+
 @dataclass(frozen=True)
 class SolverSettings:
     """Integration and convergence settings (defaults chosen by the step-halving test, tests/test_solver)."""
@@ -56,8 +60,8 @@ class SolverSettings:
             check_range(f"settings.{name}", getattr(self, name), lo, hi, lo_open=True)
         for name in ("max_cycles", "stall_cycles", "recorded_tries", "max_rhs"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise InputError(f"settings.{name}", v, "an integer >= 1")
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_COUNT:
+                raise InputError(f"settings.{name}", v, f"an integer in [1, {MAX_COUNT:.0e}]")
         if self.method not in ("auto", "explicit", "stiff"):
             raise InputError("settings.method", self.method, "one of auto, explicit, stiff")
         for name in ("accelerate", "symmetric"):
