@@ -252,15 +252,16 @@ class Executor:
             raise InputError("scheduler", self.scheduler, "dask.distributed installed: "
                              "pip install 'expander_sim[cluster]'") from None
         if self._client is None:
-            try:
-                self._client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-            except (OSError, TimeoutError, ValueError) as e:
-                raise InputError("scheduler", self.scheduler,
-                                 f"the address of a running dask scheduler ({e})") from None
+            self._client = _connect(Client, self.scheduler)
         try:
             n_workers = sum(self._client.nthreads().values())
         except Exception:  # noqa: BLE001 - the answer only sizes the tasks
             n_workers = 0
+        if n_workers == 0:  # the points would wait, silently, until a worker joins
+            sys.stderr.write(f"expsim: the dask scheduler at {self.scheduler} has no workers yet: waiting for one "
+                             f"(start them with `dask worker {self.scheduler} --nthreads 1 --preload "
+                             f"expander_sim.dask_worker`)\n")
+            sys.stderr.flush()
         k = dask_chunk(len(args), n_workers)
         starts = list(range(0, len(args), k))
         # pure=False: every point is computed, never deduplicated by dask's own task keys
@@ -272,6 +273,33 @@ class Executor:
                     yield index[f.key] + j, r
         finally:
             self._client.cancel(futs)
+
+
+def _connect(Client, address: str):
+    """A dask Client on ``address``, or an InputError naming it. The connection is made on a daemon thread
+    and waited for a little longer than its own timeout: a server that accepts the connection but never
+    answers dask's handshake (another service on that port) would otherwise hold the command forever."""
+    import threading
+
+    out: dict = {}
+
+    def go() -> None:
+        try:
+            out["client"] = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except Exception as e:  # noqa: BLE001 - every way of not connecting is the address's to report
+            out["error"] = e
+
+    t = threading.Thread(target=go, daemon=True, name="expsim-dask-connect")
+    t.start()
+    t.join(CONNECT_TIMEOUT_S + 5.0)
+    if "client" in out:
+        return out["client"]
+    e = out.get("error")
+    why = (f"no dask scheduler answered within {CONNECT_TIMEOUT_S + 5.0:.0f} s" if e is None
+           else str(e).splitlines()[0] if str(e) else type(e).__name__)
+    if address.startswith(("tls://", "wss://")):
+        why += "; tls and wss need a dask security configuration (certificates) in the dask config"
+    raise InputError("scheduler", address, f"the address of a running dask scheduler ({why})")
 
 
 def _unwrap(r: Any) -> Any:

@@ -20,6 +20,11 @@ _HERE = Path(__file__).resolve().parent
 def data_root() -> Path:
     env = os.environ.get("EXPSIM_DATA")
     if env:
+        if not os.path.isdir(env):  # else every machine name "is not one of" an empty list
+            from .errors import InputError
+
+            raise InputError("EXPSIM_DATA", env, "a directory holding " + ", ".join(f"{d}/" for d in DATA_DIRS)
+                             + " (or unset: the data shipped with expsim)")
         return Path(env)
     if (_HERE.parent / "geometries").is_dir():
         return _HERE.parent

@@ -351,3 +351,20 @@ def test_an_empty_output_path_a_machine_run_would_refuse_and_a_fragment_alias_ar
     rc, out, err = run_cli([a.replace("{tmp}", str(tmp_path)) for a in args], capsys)
     assert rc == 2 and _one_line(err).startswith(f"expsim: error: {field}: ")
     assert not list(tmp_path.iterdir())  # nothing written that the loader refuses
+
+
+def test_data_directories_that_do_not_exist_are_named(tmp_path, monkeypatch, capsys):
+    """An outside CLI probe (twenty-first session): EXPSIM_VALIDATION_DATA=/nonexistent ended in a
+    FileNotFoundError traceback, and EXPSIM_DATA=/nonexistent in 'expected one of  or a path'."""
+    from expander_sim.cli import main
+
+    for env, argv in (("EXPSIM_DATA", ["run", "--geometry", "uniflow"]),
+                      ("EXPSIM_VALIDATION_DATA", ["validate", "--machine", "uniflow", "--quiet"])):
+        monkeypatch.setenv(env, str(tmp_path / "nowhere"))
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"expsim: error: {env}:") and err.count("\n") == 1
+        monkeypatch.delenv(env)
+    monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(tmp_path))  # a directory without the tables
+    assert main(["validate", "--machine", "uniflow", "--quiet"]) == 2
+    assert "torque.csv" in capsys.readouterr().err

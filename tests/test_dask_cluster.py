@@ -106,3 +106,30 @@ def test_chunked_tasks_keep_the_order_and_the_error_position(cluster):
                 got.append(r)
         assert got == [x * x for x in range(77)]  # every result before the failing call, in order
         assert all(done[i] == i * i for i in done) and 77 not in done
+
+
+@pytest.mark.slow  # an end-to-end run (real processes or a full study)
+def test_a_server_that_never_answers_and_a_tls_address_without_certificates_are_one_line(capsys, monkeypatch):
+    """An outside CLI probe (twenty-first session): a port held by another service (it accepts, never answers
+    dask's handshake) hung `sweep --scheduler` for minutes; tls:// and ucx:// ended in a TypeError."""
+    import socket
+    import time
+
+    from expander_sim import executor
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT_S", 1.0)
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)  # accepts connections (the kernel's backlog) and never says a word
+    try:
+        addr = f"tcp://127.0.0.1:{srv.getsockname()[1]}"
+        t0 = time.perf_counter()
+        rc = main(ARGS + ["--scheduler", addr, "--quiet"])
+        assert rc == 2 and time.perf_counter() - t0 < 30
+        err = capsys.readouterr().err
+        assert "scheduler" in err and err.count("\n") == 1
+    finally:
+        srv.close()
+    for addr in ("tls://127.0.0.1:1", "ucx://127.0.0.1:1"):
+        assert main(ARGS + ["--scheduler", addr, "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("expsim: error: scheduler:") and err.count("\n") == 1

@@ -53,13 +53,20 @@ _STR = {
 def data_dir() -> Path:
     env = os.environ.get("EXPSIM_VALIDATION_DATA")
     if env:
+        if not os.path.isdir(env):
+            raise InputError("EXPSIM_VALIDATION_DATA", env, "a directory of the measured tables ("
+                             + ", ".join(sorted(FILES.values())[:3]) + ", ...), or unset")
         return Path(env)
     return data_root() / "validation_data"
 
 
 def _path(name: str) -> Path:
     if name in FILES:
-        return data_dir() / FILES[name]
+        p = data_dir() / FILES[name]
+        if not p.is_file():
+            raise InputError("validation data file", str(p), "a measured table that exists (EXPSIM_VALIDATION_DATA "
+                             "or EXPSIM_DATA names the directory holding it)")
+        return p
     p = Path(name)
     if p.suffix == ".csv" and not p.is_absolute():
         p = data_dir() / p
