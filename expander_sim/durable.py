@@ -35,6 +35,47 @@ def fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def replace_files(texts: dict[Path, str], field: str) -> None:
+    """Give each file of ``texts`` its new text all or nothing: every new text is written and fsynced to a
+    temporary file beside its target first, and only when all are written are they renamed over the targets
+    (a rename is atomic). A file that cannot be written is one line naming ``field`` and the file, and leaves
+    every target as it was (not some files new and others old)."""
+    done: list[tuple[Path, Path]] = []
+    try:
+        for path, text in texts.items():
+            path = Path(path)
+            tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+            try:
+                if path.exists() and not stat.S_ISREG(os.stat(path).st_mode):
+                    raise InputError(field, str(path), "a regular file (not a pipe, device or directory)")
+                with open(tmp, "w", encoding="utf-8", newline="") as f:
+                    done.append((tmp, path))
+                    f.write(text)
+                    f.flush()
+                    os.fsync(f.fileno())
+            except OSError as e:
+                raise _unusable(field, path, e, "write") from None
+        for tmp, path in done:
+            os.replace(tmp, path)
+        for d in {path.parent for _tmp, path in done}:
+            fsync_dir(d)
+        done = []
+    finally:
+        for tmp, _path in done:  # a failure before the renames: no target touched, no temporary left
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+
+
+def writable(field: str, path: Path) -> None:
+    """Before a long job that ends by rewriting ``path`` (:func:`replace_files`): an InputError now if it
+    could not, instead of after the work."""
+    path = Path(path)
+    if not (os.access(path, os.W_OK) and os.access(path.parent, os.W_OK | os.X_OK)):
+        raise InputError(field, str(path), "a file this user can rewrite (it and its directory writable)")
+
+
 class AppendLog:
     """A text file opened for durable appends; ``text`` is what it held when opened (whole lines only).
 

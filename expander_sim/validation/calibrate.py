@@ -22,6 +22,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..durable import replace_files, writable
 from ..errors import InputError
 from ..executor import Executor
 from ..machine import load_machine
@@ -197,6 +198,8 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
     cal = spec.calibration_parameters()
     lo = np.array([cal[n].min for n in names])
     hi = np.array([cal[n].max for n in names])
+    if write:  # a file the fit could not write back is said now, not after the fit's minutes
+        writable("calibrate", spec.path)
     x0 = np.array([cal[n].value for n in names])  # the file's own values, not a previous fit
     pts = fit_points(machine, inlet, plan["series"], plan["mass_flow_weight"], plan["torque_series"], targets)
     if not pts:
@@ -348,8 +351,9 @@ class _Budget(Exception):
     pass
 
 
-def write_calibrated(path: Path, inlet: str, report: dict) -> None:
-    """Replace (or append) the ``[calibrated.<inlet>]`` block of a machine file, between markers."""
+def write_calibrated(path: Path, inlet: str, report: dict, edits: dict | None = None) -> None:
+    """Replace (or append) the ``[calibrated.<inlet>]`` block of a machine file, between markers (into
+    ``edits``, see :func:`replace_block`)."""
     writer = report.get("writer") or f"expsim calibrate --geometry {report['machine']} --inlet {inlet}"
     begin = f"# >>> calibrated.{inlet} (written by `{writer}`; do not edit by hand)"
     end = f"# <<< calibrated.{inlet}"
@@ -376,13 +380,18 @@ def write_calibrated(path: Path, inlet: str, report: dict) -> None:
         lines.append(f"{n} = {v:.6g}")
     lines.append(end)
     block = "\n".join(lines) + "\n"
-    replace_block(path, begin.split(" (")[0], end, block)
+    replace_block(path, begin.split(" (")[0], end, block, edits)
 
 
-def replace_block(path: Path, begin: str, end: str, block: str) -> None:
+def replace_block(path: Path, begin: str, end: str, block: str, edits: dict | None = None) -> None:
     """Replace the text from a line starting ``begin`` to the line ``end`` in the file by ``block`` (or
-    append ``block`` when there is none): the generated blocks of the machine and valve files."""
-    text = path.read_text()
+    append ``block`` when there is none): the generated blocks of the machine and valve files. With
+    ``edits`` (path -> new text) the new text goes there, over an earlier edit of the same file, for the
+    caller to write all at once (durable.replace_files); without, the file is rewritten now, atomically."""
+    text = edits[path] if edits is not None and path in edits else path.read_text()
     pat = re.compile(re.escape(begin) + r".*?" + re.escape(end) + r"\n", re.S)
     text = pat.sub(lambda _m: block, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + block
-    path.write_text(text)
+    if edits is not None:
+        edits[path] = text
+    else:
+        replace_files({path: text}, "calibrate")

@@ -26,6 +26,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..durable import replace_files, writable
 from ..errors import InputError
 from ..machine import load_machine
 from ..machine.locations import valves_dir
@@ -251,6 +252,9 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     pts = fit_points(plan)
     if not pts:
         raise InputError("calibrate --joint", plan.path.name, "members with measured points to fit")
+    if write:  # a file the fit could not write back is said now, not after the fit's minutes
+        for f in joint_files(plan):
+            writable("calibrate --joint", f)
     best = solve(names, lo, hi, x0, pts, run_params_for(plan), jobs=jobs, scheduler=scheduler,
                  max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0, executor=executor)
     values = {n: float(v) for n, v in zip(names, best["x"])}
@@ -272,6 +276,7 @@ WRITER = "expsim calibrate --joint"  # the command named in the blocks it writes
 def write_joint(plan: JointPlan, report: dict) -> None:
     """The valve values into each valve file's ``[calibrated]``, each machine's into its members' blocks."""
     vals = report["parameters"]
+    edits: dict = {}  # every file's new text, written all at once at the end (all or none of them)
     head = (f"joint fit of {', '.join(report['members'])} ({plan.path.name}; targets {plan.targets}, mass flow "
             f"weight {plan.mass_flow_weight:g}, dryness weight {plan.dryness_weight:g}); {report['evaluations']} "
             f"evaluations, soft-L1 cost {report['cost']:.4g}")
@@ -283,7 +288,7 @@ def write_joint(plan: JointPlan, report: dict) -> None:
                                               "series": [f"{f}:{p:g}" for f, p in m.series],
                                               "mass_flow_weight": plan.mass_flow_weight, "targets": plan.targets,
                                               "evaluations": report["evaluations"], "cost": report["cost"],
-                                              "parameters": own, "points": pts, "note": head})
+                                              "parameters": own, "points": pts, "note": head}, edits)
     for machine, names in plan.machine_parameters.items():
         # the same machine on an inlet the plan has no points of (the uni-flow's injector): its own parts (ring
         # gap, friction) are the fitted ones, not the file's starting values
@@ -293,21 +298,35 @@ def write_joint(plan: JointPlan, report: dict) -> None:
             if plan.member(machine, inlet) is None and acts_on(plan, spec, inlet):
                 write_calibrated(spec.path, inlet, {"machine": machine, "writer": WRITER, "shared_from": fitted_on,
                                                     "parameters": {n: vals[f"{machine}{SEP}{n}"] for n in names},
-                                                    "points": [], "note": head})
+                                                    "points": [], "note": head}, edits)
     for v, ns in plan.valve_parameters.items():
         path = valves_dir() / f"{v}.toml"
-        write_valve_calibrated(path, {n: vals[f"{v}{SEP}{n}"] for n in ns}, head)
+        write_valve_calibrated(path, {n: vals[f"{v}{SEP}{n}"] for n in ns}, head, edits)
     if report.get("sqa_line_UA_W_K") is not None:
-        write_valve_calibrated(sqa_line.path(), {"UA_W_K": report["sqa_line_UA_W_K"]}, head)
+        write_valve_calibrated(sqa_line.path(), {"UA_W_K": report["sqa_line_UA_W_K"]}, head, edits)
+    replace_files(edits, "calibrate --joint")
+    if report.get("sqa_line_UA_W_K") is not None:
         sqa_line.reset_cache()
 
 
-def write_valve_calibrated(path: Path, values: dict[str, float], note: str) -> None:
-    """Replace (or append) the ``[calibrated]`` block of a valve file, between markers."""
+def joint_files(plan: JointPlan) -> list[Path]:
+    """The files :func:`write_joint` rewrites: the members' machine files, the fitted valves' files and, when
+    dryness is fitted, the exhaust line's."""
+    machines = dict.fromkeys([m.machine for m in plan.members] + list(plan.machine_parameters))
+    files = [load_machine(m).path for m in machines]
+    files += [valves_dir() / f"{v}.toml" for v in plan.valve_parameters]
+    if plan.dryness_weight > 0:
+        files.append(sqa_line.path())
+    return files
+
+
+def write_valve_calibrated(path: Path, values: dict[str, float], note: str, edits: dict | None = None) -> None:
+    """Replace (or append) the ``[calibrated]`` block of a valve file, between markers (into ``edits``, see
+    calibrate.replace_block)."""
     begin = f"# >>> calibrated (written by `{WRITER}`; do not edit by hand)"
     end = "# <<< calibrated"
     lines = [begin, f"# {note}", "[calibrated]"] + [f"{n} = {v:.6g}" for n, v in values.items()] + [end]
-    replace_block(path, begin, end, "\n".join(lines) + "\n")
+    replace_block(path, begin, end, "\n".join(lines) + "\n", edits)
 
 
 def joint_bound_warnings(plan: JointPlan, values: dict[str, float], fraction: float = 0.02) -> list[str]:
