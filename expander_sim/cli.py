@@ -4,13 +4,16 @@ from __future__ import annotations
 import argparse
 import csv
 import gc
+import io
 import json
 import math
 import re
 import sys
+from pathlib import Path
 from typing import Sequence
 
-from .errors import InputError, SolverError, check_output_path
+from .durable import replace_files
+from .errors import InputError, SolverError, check_output_path, check_replaceable
 from .executor import add_executor_args
 from .progress import add_quiet_arg
 from .units import parse_quantity, parse_range
@@ -380,7 +383,7 @@ def cmd_scale(a: argparse.Namespace) -> int:
     from .progress import Progress
     from .scaling import study
     from .scaling.similarity import scale_data, scale_factor, displacement_of
-    from .scaling.toml_out import write_machine
+    from .scaling.toml_out import SCALED_BY, write_machine
 
     spec = load_machine(a.geometry)
     sizes = _parse_sizes(a.sizes)
@@ -395,11 +398,10 @@ def cmd_scale(a: argparse.Namespace) -> int:
     speeds = _speeds(a, spec)
     if a.out is not None:
         check_output_path("out", a.out)  # before the study runs, so no finished point is lost
+        check_replaceable("out", a.out, ",".join(study.CSV_COLUMNS[:3]), "a table an earlier expsim scale wrote")
     if a.plots is not None:
         check_output_path("plots", a.plots, directory=True)
     if a.write_machine is not None:
-        from pathlib import Path
-
         V0 = displacement_of(spec)
         target = Path(a.write_machine)
         one_file = len(sizes) == 1 and target.suffix == ".toml"
@@ -409,11 +411,16 @@ def cmd_scale(a: argparse.Namespace) -> int:
             check_output_path("write-machine", a.write_machine, directory=True)
         from .machine import MachineSpec
 
+        machines = []
         for V in sizes:
             sc = scale_data(spec, scale_factor(V, V0), friction=a.friction_rule)
             out = target if one_file else target / f"{sc.data['name']}.toml"
             MachineSpec(sc.data, out)  # the loader's checks first: a file written is a file `run` accepts
-            write_machine(sc.data, out, f"{spec.name} scaled to {V * 1e6:g} cc by expsim scale (docs/SCALING.md)")
+            check_output_path("write-machine", str(out))
+            check_replaceable("write-machine", out, SCALED_BY, "a machine an earlier expsim scale wrote")
+            machines.append((V, sc, out))
+        for V, sc, out in machines:  # every target checked before any is written
+            write_machine(sc.data, out, f"{spec.name} scaled to {V * 1e6:g} cc {SCALED_BY} (docs/SCALING.md)")
             sys.stderr.write(f"expsim: wrote {out}\n")
         if a.write_only:
             return 0
@@ -436,11 +443,12 @@ def cmd_scale(a: argparse.Namespace) -> int:
             sys.stderr.write(f"expsim: warning: {r['size_m3'] * 1e6:g} cc {r['fluid']} {r['rpm']:g} rpm: "
                              f"not converged: {r.get('convergence_reason')}\n")
     if a.out:
-        with open(a.out, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=study.CSV_COLUMNS, extrasaction="ignore")
-            w.writeheader()
-            for r in records:
-                w.writerow({k: _cell(v) for k, v in study.csv_row(r).items()})
+        buf = io.StringIO(newline="")
+        w = csv.DictWriter(buf, fieldnames=study.CSV_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in records:
+            w.writerow({k: _cell(v) for k, v in study.csv_row(r).items()})
+        replace_files({Path(a.out): buf.getvalue()}, "out")
     if a.plots:
         from .scaling.plots import draw_all
 

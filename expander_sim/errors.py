@@ -55,3 +55,20 @@ def check_output_path(flag: str, path: str, directory: bool = False) -> None:
         raise InputError(flag, path, f"a file in an existing directory ({parent} does not exist)")
     if p.is_dir() or not os.access(p if p.exists() else parent, os.W_OK):
         raise InputError(flag, path, "a file this user can write")
+    if p.exists() and not p.is_file():  # a pipe would hold the command until something reads it
+        raise InputError(flag, path, "a regular file (not a pipe, socket or device)")
+
+
+def check_replaceable(flag: str, path: str | Path, signature: str, what: str) -> None:
+    """An output file the command replaces whole: new, or one it wrote before (its first line holds
+    ``signature``). Anything else is someone's data, refused rather than overwritten."""
+    p = Path(path)
+    if not p.is_file():
+        return
+    try:
+        with open(p, encoding="utf-8", errors="replace") as f:
+            first = f.readline()
+    except OSError as e:
+        raise InputError(flag, str(path), f"a file this user can read and write ({e.strerror})") from None
+    if signature not in first:
+        raise InputError(flag, str(path), f"a new file, or {what} (this one holds other data: not replaced)")

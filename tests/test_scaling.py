@@ -286,3 +286,32 @@ def test_a_study_record_says_why_it_is_not_converged(monkeypatch, capsys):
     assert rc == 0 and json.loads(cap.out)[0]["convergence_reason"] == "loss breakdown, leak-free run: test"
     assert _answer_lines(cap.err) == ["expsim: warning: 20 cc Nitrogen 3600 rpm: not converged: "
                                       "loss breakdown, leak-free run: test"]
+
+
+def test_scale_replaces_only_files_it_wrote(tmp_path, capsys):
+    """An outside CLI probe (twenty-first session): `scale --out` and `--write-machine` wrote over any file (a
+    machine file became a CSV table) and a named pipe held the command; `sweep --out` already refused both."""
+    import os
+    import shutil
+
+    from expander_sim.paths import data_root
+
+    other = tmp_path / "other.csv"
+    other.write_text("a,b,c\n")
+    keep = tmp_path / "keep.toml"
+    shutil.copy(data_root() / "geometries" / "uniflow.toml", keep)
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    base = ["scale", "--geometry", "uniflow", "--sizes", "10cc", "--quiet"]
+    for extra, flag in ((["--rpm", "300", "--out", str(other)], "out"), (["--rpm", "300", "--out", str(fifo)], "out"),
+                        (["--write-machine", str(keep), "--write-only"], "write-machine")):
+        assert main(base + extra) == 2
+        assert capsys.readouterr().err.startswith(f"expsim: error: {flag}:")
+    assert other.read_text() == "a,b,c\n" and keep.read_text() == (data_root() / "geometries" / "uniflow.toml").read_text()
+    new, table = tmp_path / "new.toml", tmp_path / "t.csv"
+    for _ in range(2):  # its own outputs, written again by the same command
+        assert main(base + ["--write-machine", str(new), "--write-only"]) == 0
+        assert main(base + ["--rpm", "300", "--out", str(table)]) == 0
+    capsys.readouterr()
+    assert load_machine(str(new)).name and table.read_text().startswith("geometry,inlet,fluid")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.toml", "new.toml", "other.csv", "pipe.csv", "t.csv"]

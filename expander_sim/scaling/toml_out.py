@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from ..errors import InputError
+from ..durable import replace_files
 
 
 def _scalar(v) -> str:
@@ -78,12 +78,13 @@ def dumps(data: dict) -> str:
     return "\n".join(out).lstrip("\n") + "\n"
 
 
+#: the words of the header every machine file `expsim scale` writes carries: such a file may be replaced
+SCALED_BY = "by expsim scale"
+
+
 def write_machine(data: dict, path: str | Path, header: str = "") -> Path:
     """Write machine data to ``path`` (a comment ``header`` first) and return the path."""
     p = Path(path)
     text = "".join(f"# {line}\n" for line in header.splitlines()) + dumps(data)
-    try:
-        p.write_text(text, encoding="utf-8")
-    except OSError as e:  # a place that takes no new files (/proc, /sys), a read-only file system
-        raise InputError("write-machine", str(p), f"a file this user can write ({e.strerror})") from None
+    replace_files({p: text}, "write-machine")  # whole or not at all: a killed run leaves no half a machine
     return p
