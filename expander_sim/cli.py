@@ -28,9 +28,23 @@ SWEEP_COLUMNS = [
 ]
 
 
+class _StoreOnce(argparse._StoreAction):
+    """argparse's plain store, refusing a second value: the last one won silently (``--rpm 200 --rpm 300`` ran
+    300 alone, where a repeated ``--p`` makes a grid)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        seen = namespace.__dict__.setdefault("_given_once", {})
+        if self.dest in seen:
+            raise argparse.ArgumentError(self, f"given twice ({seen[self.dest]!r}, then {values!r}): give it once")
+        seen[self.dest] = values
+        super().__call__(parser, namespace, values, option_string)
+
+
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kw):
         super().__init__(*args, **kw)
+        self.register("action", None, _StoreOnce)
+        self.register("action", "store", _StoreOnce)
         # a value that starts with a minus and a digit is a value ("--T -10C", "--open -20deg"), not an option:
         # argparse's own test takes only bare numbers such as -10 for negative values
         self._negative_number_matcher = re.compile(r"^-\.?\d")

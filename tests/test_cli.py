@@ -368,3 +368,16 @@ def test_data_directories_that_do_not_exist_are_named(tmp_path, monkeypatch, cap
     monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(tmp_path))  # a directory without the tables
     assert main(["validate", "--machine", "uniflow", "--quiet"]) == 2
     assert "torque.csv" in capsys.readouterr().err
+
+
+def test_a_flag_that_takes_one_value_given_twice_is_one_line(capsys):
+    """An outside CLI probe (twenty-first session): the last value won silently (`sweep --rpm 200 --rpm 300`
+    ran 300 alone, `scale --sizes 4.3cc --sizes 1l` 1 l alone), where a repeated --p makes a grid."""
+    for argv in (["sweep", "--geometry", "uniflow", "--rpm", "200", "--rpm", "300"],
+                 ["run", "--p", "10bar", "--p", "12bar"],
+                 ["scale", "--geometry", "uniflow", "--sizes", "4.3cc", "--sizes", "1l"]):
+        with pytest.raises(SystemExit) as e:  # argparse's exit, as for any flag it refuses
+            main(argv)
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert "given twice" in err and err.count("\n") == 1
