@@ -345,6 +345,8 @@ def _parse_sizes(text: str) -> list[float]:
     sizes = [parse_quantity(t, "volume", "sizes") for t in items]
     if not sizes or any(not v > 0 for v in sizes):
         raise InputError("sizes", text, "a comma list of swept volumes > 0, e.g. 4.3cc,0.1l,0.5l")
+    if len(set(sizes)) < len(sizes):  # the same machine twice: its rows twice in the table
+        raise InputError("sizes", text, "each swept volume once")
     return sizes
 
 

@@ -315,3 +315,12 @@ def test_scale_replaces_only_files_it_wrote(tmp_path, capsys):
     capsys.readouterr()
     assert load_machine(str(new)).name and table.read_text().startswith("geometry,inlet,fluid")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.toml", "new.toml", "other.csv", "pipe.csv", "t.csv"]
+
+
+def test_a_size_the_machine_cannot_scale_to_and_a_size_given_twice_are_named_by_sizes(capsys):
+    """An outside CLI probe (twenty-first session): 1000 l blamed a key of the scaled file the user never saw, and
+    4.3cc,4.3cc wrote the same rows twice."""
+    for sizes, words in (("1000l", "a size whose scaled uniflow is a valid machine"), ("4.3cc,4.3cc", "once")):
+        assert main(["scale", "--geometry", "uniflow", "--sizes", sizes, "--rpm", "300", "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("expsim: error: sizes:") and words in err and err.count("\n") == 1

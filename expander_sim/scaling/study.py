@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Callable
 
 from ..errors import InputError, SolverError
@@ -45,6 +46,7 @@ def plan(spec: MachineSpec, sizes: list[float], fluids: list[str], pressures: li
         lam = scale_factor(V, V0)
         try:
             data = scale_data(spec, lam, friction=friction_rule).data
+            MachineSpec(data, Path(spec.path).with_name(f"{data['name']}.toml"))  # the loader's checks, here
         except InputError as e:  # the scaled file's own key is a consequence: the size is what was asked
             raise InputError("sizes", f"{V * 1e6:g}cc", f"a size whose scaled {spec.name} is a valid machine "
                              f"({e})") from None
@@ -75,8 +77,6 @@ def _check_commanded(spec: MachineSpec, inlet: str | None) -> None:
 
 
 def _spec_of(task: dict) -> MachineSpec:
-    from pathlib import Path
-
     return MachineSpec(task["data"], Path(task["path"]).with_name(f"{task['data']['name']}.toml"))
 
 
