@@ -585,6 +585,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("expsim: interrupted\n")
         return 130
+    except SystemError as e:  # a Ctrl-C inside a compiled call that is not a cycle kernel's (driver.interruptible)
+        if isinstance(e.__context__, KeyboardInterrupt):
+            sys.stderr.write("expsim: interrupted\n")
+            return 130
+        raise
 
 
 def entry(argv: Sequence[str] | None = None) -> int:

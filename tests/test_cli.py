@@ -381,3 +381,22 @@ def test_a_flag_that_takes_one_value_given_twice_is_one_line(capsys):
         assert e.value.code == 2
         err = capsys.readouterr().err
         assert "given twice" in err and err.count("\n") == 1
+
+
+@pytest.mark.slow  # an end-to-end run (real processes or a full study)
+def test_ctrl_c_inside_a_cycle_kernel_is_an_interrupt_not_a_traceback():
+    """An outside probe (twenty-first session): a SIGINT while a compiled cycle kernel ran came back from Numba
+    as `SystemError: CPUDispatcher(...) returned a result with an exception set`, a traceback and exit 1."""
+    import os
+    import signal
+    import time
+
+    # a slow single run (~6 s): the interrupt lands inside a cycle kernel
+    cmd = [sys.executable, "-m", "expander_sim.cli", "run", "--geometry", "wankel", "--inlet", "solenoid", "--fluid",
+           "steam", "--p", "10bar", "--rpm", "5", "--losses", "heat"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         env={**os.environ})
+    time.sleep(3.0)
+    p.send_signal(signal.SIGINT)
+    _out, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err

@@ -1,9 +1,10 @@
 """Cyclic steady state: repeat machine cycles until work and mass flow settle and mass in equals mass out."""
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -15,6 +16,19 @@ from .kernel import MachineArrays
 from .stiff import integrate_cycle_stiff
 from .state import COL_P, COL_T, COL_X, N_COL, Layout
 from .symmetry import rotational_symmetry
+
+
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """Around a compiled kernel's call: a Ctrl-C that arrives while the kernel runs is raised by Numba, when the
+    call returns, as a SystemError ("returned a result with an exception set") over the KeyboardInterrupt:
+    raise it as the interrupt it is, which the callers stop on."""
+    try:
+        yield
+    except SystemError as e:
+        if isinstance(e.__context__, KeyboardInterrupt) or isinstance(e.__cause__, KeyboardInterrupt):
+            raise KeyboardInterrupt from None
+        raise
 
 
 #: the largest count a setting may hold: the kernels take them as 64-bit integers
@@ -226,7 +240,8 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         # (a chamber of 1e-12 cc on a port) would otherwise step for minutes
         left = settings.max_rhs - total_rhs
         cap = left if stiff else min(allowed, left)
-        with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"):
+        with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"), \
+                interruptible():
             y_end, h_new, n_steps, n_rej, n_rhs, status = integrate(
                 tab, m_run, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
                 out_st, out_flow, film_max, p_max, cap)
