@@ -6,7 +6,9 @@ outside this list leaves its gate, and when a listed point comes inside it (reru
 from __future__ import annotations
 
 import csv
+import io
 
+from ..durable import replace_files
 from . import data
 
 # issue 5: torque +-5 %, steam mass flow +-15 % (relative); issue 10: exhaust dryness +-0.02 (absolute)
@@ -34,11 +36,22 @@ def load_known_misses() -> dict[tuple, dict]:
     return {key(r["quantity"], r): r for r in data.read_csv("known_misses")}
 
 
+def _raw_rows() -> list[dict]:
+    """The file's rows as the text it holds (a number read and written again could change its spelling)."""
+    path = data.data_dir() / "known_misses.csv"
+    if not path.exists():
+        return []
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+
+
 def write_known_misses(torque_records: list[dict], mass_records: list[dict],
                        dryness_records: list[dict] | None = None) -> int:
-    """Write today's misses (``compare`` records) with the causes already listed; return how many."""
+    """Write today's misses (``compare`` records) with the causes already listed; return how many. The rows
+    of machines the records do not cover (``validate --machine counterflow``) are kept as they are."""
     old = load_known_misses()
-    rows = []
+    covered = {r["machine"] for recs in (torque_records, mass_records, dryness_records or []) for r in recs}
+    rows = [r for r in _raw_rows() if r["machine"] not in covered]
     for quantity, recs in (("torque", torque_records), ("mass_flow", mass_records),
                            ("exhaust_quality", dryness_records or [])):
         for r in recs:
@@ -53,12 +66,13 @@ def write_known_misses(torque_records: list[dict], mass_records: list[dict],
                          "p_supply_bar": r["p_supply_bar"], "rpm": r["rpm"],
                          "error_pct": "failed" if e is None else f"{100 * e:.2f}", "likely_cause": cause})
     path = data.data_dir() / "known_misses.csv"
-    with open(path, "w", newline="") as f:
+    with io.StringIO(newline="") as f:
         f.write("# Measured points outside their gate (torque +-5 %, steam mass flow +-15 %, exhaust dryness +-0.02) with\n"
                 "# the calibrated model: error (sim - measured)/|measured| in percent (dryness: sim - measured in\n"
                 "# percentage points of x) and the likely cause. Written by\n"
                 "# `expsim validate --write-known-misses`; the causes are kept when it is rerun.\n")
         w = csv.DictWriter(f, fieldnames=COLUMNS, lineterminator="\n")
         w.writeheader()
-        w.writerows(rows)
+        w.writerows({c: r.get(c, "") for c in COLUMNS} for r in rows)
+        replace_files({path: f.getvalue()}, "write-known-misses")
     return len(rows)
