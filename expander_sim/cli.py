@@ -377,12 +377,16 @@ def cmd_optimise(a: argparse.Namespace) -> int:
         print(json.dumps(_clean(d), default=_json_default))
         return 0
     b = d["baseline"]
+
+    def shown(v) -> str:
+        return "none (nothing admitted: the flow runs backwards)" if v is None else f"{v:.5g}"
+
     print(f"expsim optimise  {d['geometry']} / {d['inlet']} / {d['fluid']}  {d['p_supply_bar']:g} bar at "
           f"{d['rpm']:g} rpm, objective {d['objective']} ({d['optimiser']})")
     print(f"  optimum   open {d['open_deg']:7.2f} deg before TDC, close {d['close_deg']:7.2f} deg after TDC:"
-          f" {d['objective']} {d['objective_value']:.5g}, brake torque {d['torque_brake_Nm']:.4f} N m")
+          f" {d['objective']} {shown(d['objective_value'])}, brake torque {d['torque_brake_Nm']:.4f} N m")
     print(f"  thesis    open {b['open_deg']:7.2f} deg before TDC, close {b['close_deg']:7.2f} deg after TDC:"
-          f" {d['objective']} {b['objective_value']:.5g}, brake torque {b['torque_brake_Nm']:.4f} N m")
+          f" {d['objective']} {shown(b['objective_value'])}, brake torque {b['torque_brake_Nm']:.4f} N m")
     if d["exhaust_open_deg"] is not None:
         print(f"  exhaust   optimum open {d['exhaust_open_deg']:7.2f}, close {d['exhaust_close_deg']:7.2f}; thesis "
               f"open {b['exhaust_open_deg']:7.2f}, close {b['exhaust_close_deg']:7.2f} (deg, read "

@@ -324,3 +324,13 @@ def test_a_size_the_machine_cannot_scale_to_and_a_size_given_twice_are_named_by_
         assert main(["scale", "--geometry", "uniflow", "--sizes", sizes, "--rpm", "300", "--quiet"]) == 2
         err = capsys.readouterr().err
         assert err.startswith("expsim: error: sizes:") and words in err and err.count("\n") == 1
+
+
+def test_an_efficiency_with_nothing_admitted_is_reported_as_none_not_minus_one():
+    """An outside probe (twenty-first session): at a pressure ratio of about one the flow runs backwards and the
+    report showed the search's internal rank of such a run, an efficiency of -1, as a value."""
+    opt = optimise_timing("uniflow", "steam", 1.21e5, 600.0, inlet="injector", objective="efficiency",
+                          max_evaluations=4).to_dict()
+    assert opt["isentropic_efficiency_brake"] is None
+    assert opt["objective_value"] is None and opt["value"] is None and opt["baseline"]["objective_value"] is None
+    assert all(f["objective_value"] is None for f in opt["flatness"])

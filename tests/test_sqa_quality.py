@@ -31,3 +31,15 @@ def test_superheated_exhaust_is_above_one_by_its_enthalpy():
 
 def test_no_enthalpy_no_quality():
     assert exhaust_dryness(_res(None)) is None
+
+
+def test_a_fluid_the_model_keeps_dry_has_no_sqa_dryness():
+    """An outside probe (twenty-first session): validate --json gave nitrogen records an exhaust_quality_sim of
+    2.3-2.8, (h - h_f)/(h_g - h_f) of a gas 200 K above its dome, where `run` reports none."""
+    from expander_sim.api import run_case
+    from expander_sim.validation.compare import exhaust_dryness, run_figures
+
+    gas = run_case(geometry="uniflow", inlet="solenoid", fluid="nitrogen", p_supply=10e5, rpm=300.0)
+    assert exhaust_dryness(gas) is None and run_figures(gas)["exhaust_quality"] is None
+    steam = run_case(geometry="uniflow", inlet="solenoid", fluid="steam", p_supply=10e5, rpm=300.0)
+    assert 0.5 < exhaust_dryness(steam) < 1.1

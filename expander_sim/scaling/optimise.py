@@ -63,11 +63,20 @@ def brake_efficiency(r) -> float | None:
 
 
 def objective_value(r, objective: str) -> float:
-    """The figure maximised: brake power [W] or brake isentropic efficiency [-] of a Result (or its dict)."""
+    """The figure maximised: brake power [W] or brake isentropic efficiency [-] of a Result (or its dict).
+    With nothing admitted (flow reversed) the efficiency has no value: the search ranks such a run at -1,
+    below every run that has one (:func:`reported_value` is what the report shows)."""
     if objective == "power":
         return float(r["power_brake_W"] if isinstance(r, dict) else r.power_brake_W)
     eta = brake_efficiency(r)
     return -1.0 if eta is None else float(eta)
+
+
+def reported_value(r, objective: str) -> float | None:
+    """:func:`objective_value` as reported: None for an efficiency that has no value (nothing admitted)."""
+    if objective != "power" and brake_efficiency(r) is None:
+        return None
+    return objective_value(r, objective)
 
 
 def exhaust_timing(timing: dict | None) -> tuple[float | None, float | None, str | None]:
@@ -147,7 +156,7 @@ class Optimum:
     p_supply_bar: float
     rpm: float
     objective: str
-    objective_value: float
+    objective_value: float | None  # None: an efficiency with nothing admitted (flow reversed)
     open_deg: float
     close_deg: float
     evaluations: int
@@ -331,13 +340,15 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     ok = [x for x in probes if feasible(x)]
     got = dict(zip(map(tuple, ok), cold_runs(ok)))
     flat = [{**dict(zip(names, x)), "objective_value": None if got.get(tuple(x)) is None
-             else objective_value(got[tuple(x)], objective)} for x in probes]
+             else reported_value(got[tuple(x)], objective)} for x in probes]
     best = dict(zip(names, best_key))
-    baseline = {**dict(zip(names, x_base)), "objective_value": base_v, "torque_brake_Nm": base.torque_brake_Nm,
+    baseline = {**dict(zip(names, x_base)), "objective_value": reported_value(base_r, objective),
+                "torque_brake_Nm": base.torque_brake_Nm,
                 "source": "thesis timing (valves/timings/)"}
     return Optimum(
         geometry=spec.name, fluid=base.fluid, inlet=base.inlet, p_supply_bar=p_supply / 1e5, rpm=rpm,
-        objective=objective, objective_value=best_v, open_deg=best["open_deg"], close_deg=best["close_deg"],
+        objective=objective, objective_value=reported_value(best_r, objective), open_deg=best["open_deg"],
+        close_deg=best["close_deg"],
         evaluations=evaluations, converged=bool(res.success) and bool(best_r["converged"]), optimiser=OPTIMISER,
         torque_indicated_Nm=best_r["torque_indicated_Nm"], torque_brake_Nm=best_r["torque_brake_Nm"],
         power_brake_W=best_r["power_brake_W"], isentropic_efficiency_brake=brake_efficiency(best_r),

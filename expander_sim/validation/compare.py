@@ -14,6 +14,7 @@ from typing import Callable, Iterable
 from ..api import Result, RunState, run_case_near, run_case_state
 from ..errors import InputError
 from ..fluids import get_fluid
+from ..fluids.transport import has_condensation
 from ..losses.wall_balance import T_AMBIENT_DEFAULT_K
 from ..machine import load_machine
 from ..solver.driver import SolverSettings
@@ -72,7 +73,10 @@ def exhaust_dryness(res: Result) -> float | None:
     compute it from h1, hf and hg; dryness.csv). In the wet region this is the model's equilibrium
     quality; a superheated exhaust gives x > 1 instead of no value, so a prediction that is too dry is
     compared (and fitted) by how far it is too dry rather than dropped. None: no exhaust enthalpy (flow
-    reversed) or a fluid with no saturation at that pressure."""
+    reversed), a fluid with no saturation at that pressure, or one the model keeps dry (nitrogen, air: no
+    wall film, an exhaust far above its dome, where x = 2-3 would mean nothing)."""
+    if not has_condensation(get_fluid(res.fluid)):
+        return None
     sat = _saturation(res)
     if sat is None or res.h_exhaust_J_kg is None:
         return None
