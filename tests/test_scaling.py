@@ -334,3 +334,11 @@ def test_an_efficiency_with_nothing_admitted_is_reported_as_none_not_minus_one()
     assert opt["isentropic_efficiency_brake"] is None
     assert opt["objective_value"] is None and opt["value"] is None and opt["baseline"]["objective_value"] is None
     assert all(f["objective_value"] is None for f in opt["flatness"])
+
+
+def test_a_case_key_run_case_does_not_take_is_named_by_the_plan():
+    from expander_sim.scaling.study import plan
+
+    with pytest.raises(InputError) as e:  # it was a TypeError from every point's run
+        plan(load_machine("uniflow"), [1e-5], ["nitrogen"], [10e5], [300.0], case={"bogus": 1})
+    assert e.value.field == "case key"

@@ -241,7 +241,7 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     if max_evaluations is None:
         max_evaluations = DEFAULT_EVALUATIONS[n_var]
     if not (isinstance(max_evaluations, int) and max_evaluations >= 3):
-        raise InputError("max_evaluations", max_evaluations, "an integer >= 3")
+        raise InputError("max-evaluations", max_evaluations, "an integer >= 3")
     lo = np.array([b for w in windows for b in (w.open_lo, w.close_lo)])
     hi = np.array([b for w in windows for b in (w.open_hi, w.close_hi)])
     if start is not None or exhaust_start is not None:  # a given start inside the search's window, not clipped

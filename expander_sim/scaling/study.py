@@ -36,6 +36,12 @@ def plan(spec: MachineSpec, sizes: list[float], fluids: list[str], pressures: li
     (similarity.FRICTION_RULES: ``pnh`` the Patton-Nitschke-Heywood size law, ``fmep`` kept)."""
     if rule not in RULES:
         raise InputError("rule", rule, " or ".join(RULES))
+    from ..api import _CASE_KEYS  # run_case's keywords: a typo in ``case`` named here, not a TypeError per point
+
+    fixed = {"geometry", "fluid", "p_supply", "rpm"}  # what the plan itself sets for every point
+    unknown = sorted(set(case or {}) - (_CASE_KEYS - fixed))
+    if unknown:
+        raise InputError("case key", unknown[0], "a run_case keyword other than " + ", ".join(sorted(fixed)))
     if not sizes:
         raise InputError("sizes", sizes, "at least one swept volume, e.g. 4.3cc,0.1l")
     if optimise:
