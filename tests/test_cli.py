@@ -394,8 +394,10 @@ def test_ctrl_c_inside_a_cycle_kernel_is_an_interrupt_not_a_traceback():
     # a slow single run (~6 s): the interrupt lands inside a cycle kernel
     cmd = [sys.executable, "-m", "expander_sim.cli", "run", "--geometry", "wankel", "--inlet", "solenoid", "--fluid",
            "steam", "--p", "10bar", "--rpm", "5", "--losses", "heat"]
+    # a suite started in the background inherits SIGINT ignored, and so would the child: give it the default,
+    # so that Python installs its KeyboardInterrupt handler as in a terminal
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-                         env={**os.environ})
+                         env={**os.environ}, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(3.0)
     p.send_signal(signal.SIGINT)
     _out, err = p.communicate(timeout=60)
