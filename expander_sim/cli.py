@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .durable import replace_files
-from .errors import InputError, SolverError, check_output_path, check_replaceable
+from .errors import InputError, SolverError, check_output_path, check_replaceable, interruptible
 from .executor import add_executor_args
 from .progress import add_quiet_arg
 from .units import parse_quantity, parse_range
@@ -579,7 +579,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(a, "traces", False):
         a.json = True
     try:
-        return a.func(a)
+        with interruptible():  # a Ctrl-C inside a compiled call outside the cycle kernels' (which have their own)
+            return a.func(a)
     except InputError as e:
         sys.stderr.write(f"expsim: error: {e}\n")
         return 2
@@ -589,11 +590,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("expsim: interrupted\n")
         return 130
-    except SystemError as e:  # a Ctrl-C inside a compiled call that is not a cycle kernel's (driver.interruptible)
-        if isinstance(e.__context__, KeyboardInterrupt):
-            sys.stderr.write("expsim: interrupted\n")
-            return 130
-        raise
 
 
 def entry(argv: Sequence[str] | None = None) -> int:

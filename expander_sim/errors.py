@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 
 class InputError(ValueError):
@@ -72,3 +74,16 @@ def check_replaceable(flag: str, path: str | Path, signature: str, what: str) ->
         raise InputError(flag, str(path), f"a file this user can read and write ({e.strerror})") from None
     if signature not in first:
         raise InputError(flag, str(path), f"a new file, or {what} (this one holds other data: not replaced)")
+
+
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """Around a compiled kernel's call (or a whole command): a Ctrl-C that arrives while a kernel runs is raised
+    by Numba, when the call returns, as a SystemError ("returned a result with an exception set") over the
+    KeyboardInterrupt: raise it as the interrupt it is, which the callers stop on."""
+    try:
+        yield
+    except SystemError as e:
+        if isinstance(e.__context__, KeyboardInterrupt) or isinstance(e.__cause__, KeyboardInterrupt):
+            raise KeyboardInterrupt from None
+        raise

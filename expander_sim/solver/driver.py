@@ -1,14 +1,13 @@
 """Cyclic steady state: repeat machine cycles until work and mass flow settle and mass in equals mass out."""
 from __future__ import annotations
 
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import Callable, Iterator
+from typing import Callable
 
 import numpy as np
 
-from ..errors import InputError, SolverError
+from ..errors import InputError, SolverError, interruptible
 from ..parameter import check_range
 from .explicit import integrate_cycle
 from .first_run import compile_notice
@@ -16,19 +15,6 @@ from .kernel import MachineArrays
 from .stiff import integrate_cycle_stiff
 from .state import COL_P, COL_T, COL_X, N_COL, Layout
 from .symmetry import rotational_symmetry
-
-
-@contextmanager
-def interruptible() -> Iterator[None]:
-    """Around a compiled kernel's call: a Ctrl-C that arrives while the kernel runs is raised by Numba, when the
-    call returns, as a SystemError ("returned a result with an exception set") over the KeyboardInterrupt:
-    raise it as the interrupt it is, which the callers stop on."""
-    try:
-        yield
-    except SystemError as e:
-        if isinstance(e.__context__, KeyboardInterrupt) or isinstance(e.__cause__, KeyboardInterrupt):
-            raise KeyboardInterrupt from None
-        raise
 
 
 #: the largest count a setting may hold: the kernels take them as 64-bit integers
