@@ -8,6 +8,7 @@ made by ``setup.py`` at build time, so that the top-level folders stay the one s
 from __future__ import annotations
 
 import os
+from functools import lru_cache
 from pathlib import Path
 
 DATA_DIRS = ("geometries", "valves", "validation_data")
@@ -26,6 +27,13 @@ def data_root() -> Path:
             raise InputError("EXPSIM_DATA", env, "a directory holding " + ", ".join(f"{d}/" for d in DATA_DIRS)
                              + " (or unset: the data shipped with expsim)")
         return Path(env)
+    return _package_root()
+
+
+@lru_cache(maxsize=1)
+def _package_root() -> Path:
+    # where the package itself runs from does not change while it runs: found once (a run asks ~10 times, and
+    # each stat and path join is ~5 us of Python); EXPSIM_DATA, which a process may set, is read every time
     if (_HERE.parent / "geometries").is_dir():
         return _HERE.parent
     return _HERE / "_data"

@@ -114,11 +114,13 @@ def exhaust_enthalpy(res: CycleResult) -> tuple[float | None, str | None]:
                   f"pressure ratio and speed); no exhaust state")
 
 
+_ENDS = np.array([0.0, 1.0])  # the qualities of the dome's ends
+
+
 def exhaust_state(fl, p: float, h: float) -> tuple[float | None, str]:
     """Dryness [-] and phase of the exhaust at p [Pa] and mean enthalpy h [J/kg]."""
     try:
-        hl = float(np.asarray(fl.state_px(p, 0.0)["h"]))
-        hv = float(np.asarray(fl.state_px(p, 1.0)["h"]))
+        hl, hv = (float(v) for v in fl.state_px(p, _ENDS)["h"])
     except Exception:  # noqa: BLE001 - no dome at this pressure in the table
         return None, "single-phase"
     if h > hv:

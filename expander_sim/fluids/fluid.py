@@ -60,41 +60,44 @@ def _s_bounds(tab, lp, whole):
 
 @njit(cache=True, fastmath=False)
 def _state_pT_vec(tab, p, T):
-    """Single-phase states from (p, T) by bisection in s on the (p, s) table (T(p, s) is monotone)."""
+    """Single-phase states from (p, T) (:func:`_state_pT_one` for each)."""
     n = p.shape[0]
     out = np.empty((4, n))
     stat = np.zeros(n, dtype=np.int64)
     for k in range(n):
-        st = 0
-        if not (p[k] >= tab.p_lo and p[k] <= tab.p_hi):
-            st = 1
-        pk = min(max(p[k], tab.p_lo), tab.p_hi) if st == 0 else tab.p_lo
-        lp = np.log(pk)
-        s_lo, s_hi = _s_bounds(tab, lp, False)
-        T_lo = ps_all_called(tab, pk, s_lo)[2]
-        T_hi = ps_all_called(tab, pk, s_hi)[2]
-        Tk = T[k]
-        # tolerate round-off at the saturation line / T_max
-        if not (Tk >= T_lo - 1e-9 * T_lo and Tk <= T_hi + 1e-9 * T_hi):
-            st = 1
-            Tk = T_lo
-        a, b = s_lo, s_hi
-        for _ in range(200):
-            m = 0.5 * (a + b)
-            if ps_all_called(tab, pk, m)[2] > Tk:
-                b = m
-            else:
-                a = m
-            if b - a <= 1e-13 * abs(b) + 1e-14:
-                break
-        s = 0.5 * (a + b)
-        rho, h, TT, x, rs, st2 = ps_all_called(tab, pk, s)
-        out[0, k] = rho
-        out[1, k] = h - pk / rho
-        out[2, k] = h
-        out[3, k] = s
-        stat[k] = st
+        out[0, k], out[1, k], out[2, k], out[3, k], stat[k] = _state_pT_one(tab, p[k], T[k])
     return out, stat
+
+
+@njit(cache=True, fastmath=False)
+def _state_pT_one(tab, p, T):
+    """One single-phase state from (p, T) by bisection in s on the (p, s) table (T(p, s) is monotone):
+    (rho [kg/m3], u [J/kg], h [J/kg], s [J/kg/K], status 0, or 1 outside the table)."""
+    st = 0
+    if not (p >= tab.p_lo and p <= tab.p_hi):
+        st = 1
+    pk = min(max(p, tab.p_lo), tab.p_hi) if st == 0 else tab.p_lo
+    lp = np.log(pk)
+    s_lo, s_hi = _s_bounds(tab, lp, False)
+    T_lo = ps_all_called(tab, pk, s_lo)[2]
+    T_hi = ps_all_called(tab, pk, s_hi)[2]
+    Tk = T
+    # tolerate round-off at the saturation line / T_max
+    if not (Tk >= T_lo - 1e-9 * T_lo and Tk <= T_hi + 1e-9 * T_hi):
+        st = 1
+        Tk = T_lo
+    a, b = s_lo, s_hi
+    for _ in range(200):
+        m = 0.5 * (a + b)
+        if ps_all_called(tab, pk, m)[2] > Tk:
+            b = m
+        else:
+            a = m
+        if b - a <= 1e-13 * abs(b) + 1e-14:
+            break
+    s = 0.5 * (a + b)
+    rho, h, TT, x, rs, st2 = ps_all_called(tab, pk, s)
+    return rho, h - pk / rho, h, s, st
 
 
 @njit(cache=True, fastmath=False)
@@ -247,6 +250,10 @@ class Fluid:
     def h_pT(self, p: float, T: float) -> float:
         """Enthalpy [J/kg] of one single-phase state (p [Pa], T [K]): :meth:`state_pT`'s, without its array
         handling (a root search in T calls it a dozen times). Raises InputError as state_pT does."""
+        if type(p) is float and type(T) is float:  # noqa: E721 - the common call: no conversions (20 us of 25)
+            h, st = _state_pT_one(self.table, p, T)[2::2]
+            if not st:
+                return float(h)
         if np.ndim(p) or np.ndim(T):
             raise InputError("p, T", f"shape {np.shape(p)} and {np.shape(T)}", "two scalars (state_pT takes arrays)")
         (pp, TT), _ = _arrays(("p", "T"), p, T)

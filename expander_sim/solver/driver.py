@@ -468,12 +468,14 @@ def _cycle_figures(y0: np.ndarray, y1: np.ndarray, lay: Layout, supply: list[int
     path_h = d[lay.path_enthalpy]
     work = d[lay.work]
     heat = d[lay.heat]
+    film = d[lay.film]
     film_energy = float(d[lay.film_enthalpy].sum())
-    m_in = float(sum(path_m[j] for j in supply))
-    m_out = float(sum(path_m[j] for j in exhaust))
-    H_in = float(sum(path_h[j] for j in supply))
-    H_out = float(sum(path_h[j] for j in exhaust))
-    dm_stored = float(d[lay.mass].sum() + d[lay.film].sum())  # gas and film
+    pm, ph = path_m.tolist(), path_h.tolist()  # Python floats: the sums below are the same, without numpy scalars
+    m_in = float(sum(pm[j] for j in supply))
+    m_out = float(sum(pm[j] for j in exhaust))
+    H_in = float(sum(ph[j] for j in supply))
+    H_out = float(sum(ph[j] for j in exhaust))
+    dm_stored = float(d[lay.mass].sum() + film.sum())  # gas and film
     dU = float(d[lay.energy].sum())
     W = float(work.sum())
     Q = float(heat.sum())
@@ -489,7 +491,7 @@ def _cycle_figures(y0: np.ndarray, y1: np.ndarray, lay: Layout, supply: list[int
         "work_J": W, "work_chamber_J": work.copy(), "heat_J": heat.copy(),
         "path_mass_kg": path_m.copy(), "path_enthalpy_J": path_h.copy(),
         "m_in_kg": m_in, "m_out_kg": m_out, "H_in_J": H_in, "H_out_J": H_out,
-        "film_change_kg": float(d[lay.film].sum()),
+        "film_change_kg": float(film.sum()),
         "mass_balance_rel": (m_in - m_out) / m_scale,
         "energy_balance_rel": (H_in - H_out + Q - W) / e_scale,
         "conservation_mass_rel": (m_in - m_out - dm_stored) / m_scale,
