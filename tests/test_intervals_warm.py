@@ -46,7 +46,7 @@ def _rows() -> list[dict]:
 def _interval(pr: intervals.PointRuns, quantity: str, z: float, c_scale: float, part: str) -> tuple[float, float]:
     """The interval from the supply pressure's range alone (``part`` "pressure") or the parameters' alone."""
     if part == "pressure":
-        var = uncertainty.uniform_input_variance(pr.value(quantity, pr.p_lo), pr.value(quantity, pr.p_hi))
+        var = uncertainty.input_variance(pr.value(quantity, pr.p_lo), pr.value(quantity, pr.p_hi), pr.p_distribution)
     else:
         var = c_scale * uncertainty.linear_variance(pr.gradient(quantity), _prior(pr))
     return uncertainty.interval(pr.value(quantity), [var], z)

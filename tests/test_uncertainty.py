@@ -72,11 +72,38 @@ def test_linear_variance_matches_monte_carlo():
     assert uncertainty.linear_variance(g, C) == pytest.approx(np.var(x @ g), rel=0.02)
 
 
-def test_uniform_input_variance_matches_monte_carlo():
+@pytest.mark.parametrize("distribution, draw", [
+    ("uniform", lambda rng, n: rng.uniform(8.0, 12.0, n)),
+    ("triangular", lambda rng, n: rng.triangular(8.0, 10.0, 12.0, n)),
+])
+def test_input_variance_matches_monte_carlo(distribution, draw):
     rng = np.random.default_rng(3)
-    p = rng.uniform(8.0, 12.0, 200_000)
+    p = draw(rng, 400_000)
     y = 0.05 * p + 0.1  # a prediction linear in the supply pressure
-    assert uncertainty.uniform_input_variance(0.05 * 8 + 0.1, 0.05 * 12 + 0.1) == pytest.approx(np.var(y), rel=0.02)
+    var = uncertainty.input_variance(0.05 * 8 + 0.1, 0.05 * 12 + 0.1, distribution)
+    assert var == pytest.approx(np.var(y), rel=0.01)
+
+
+def test_input_variance_names_an_unknown_distribution():
+    with pytest.raises(ValueError, match="'normal': one of uniform, triangular"):
+        uncertainty.input_variance(1.0, 2.0, "normal")
+
+
+def test_supply_pressure_distributions_from_the_settings():
+    """The steam series' drift range takes the settings' distribution (triangular: 3.6, '10 bar was held for
+    most of the time'), a series without one the sensor's band (uniform); an unknown name is one line."""
+    from expander_sim.errors import InputError
+    from expander_sim.validation import intervals
+
+    settings = uncertainty.load_settings()
+    steam = {"machine": "uniflow", "inlet": "solenoid", "fluid": "steam", "p_supply_bar": 10.0}
+    n2 = {**steam, "fluid": "nitrogen"}
+    assert intervals.pressure_range(steam, settings) == (8.0, 12.0, "triangular")
+    lo, hi, dist = intervals.pressure_range(n2, settings)
+    assert (lo, hi, dist) == (pytest.approx(9.5), pytest.approx(10.5), "uniform")
+    bad = {**settings, "supply_pressure": {**settings["supply_pressure"], "distribution": "gaussian"}}
+    with pytest.raises(InputError, match="supply_pressure.distribution.*gaussian.*one of uniform, triangular"):
+        intervals.pressure_range(steam, bad)
 
 
 def test_interval_adds_independent_variances():

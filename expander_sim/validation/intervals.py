@@ -17,6 +17,8 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import InputError
+
 from . import data, joint, uncertainty
 from .calibrate import calibrated_targets, condition_key, fit_plan, fit_points, residual_scale
 from .compare import simulate_tasks
@@ -51,15 +53,24 @@ def fitted_parameters(spec, inlet: str) -> list[dict]:
             for j, n in names]
 
 
-def pressure_range(row: dict, settings: dict) -> tuple[float, float]:
-    """The supply pressure's range [bar]: the series' drift (operating_conditions.csv) or, without one, the
-    reading -+ the source-pressure sensor's accuracy (uncertainty.toml)."""
+def pressure_range(row: dict, settings: dict) -> tuple[float, float, str]:
+    """The supply pressure's range [bar] and its distribution over it (uncertainty.INPUT_DISTRIBUTIONS): the
+    series' drift (operating_conditions.csv; ``distribution`` in uncertainty.toml) or, without one, the reading
+    -+ the source-pressure sensor's accuracy (``sensor_distribution``)."""
     oc = data.operating_conditions(row["machine"], row["inlet"], row["fluid"], row["p_supply_bar"])
-    if oc.get("p_supply_min_bar") is not None and oc.get("p_supply_max_bar") is not None:
-        return float(oc["p_supply_min_bar"]), float(oc["p_supply_max_bar"])
     sp = settings["supply_pressure"]
+    if oc.get("p_supply_min_bar") is not None and oc.get("p_supply_max_bar") is not None:
+        return float(oc["p_supply_min_bar"]), float(oc["p_supply_max_bar"]), _distribution(sp, "distribution")
     d = sp["sensor_full_scale_bar"]["value"] * sp["sensor_accuracy_fraction_of_full_scale"]["value"]
-    return row["p_supply_bar"] - d, row["p_supply_bar"] + d
+    return row["p_supply_bar"] - d, row["p_supply_bar"] + d, _distribution(sp, "sensor_distribution")
+
+
+def _distribution(sp: dict, key: str) -> str:
+    v = sp.get(key)
+    if v not in uncertainty.INPUT_DISTRIBUTIONS:
+        raise InputError(f"uncertainty.toml: supply_pressure.{key}", v,
+                         "one of " + ", ".join(uncertainty.INPUT_DISTRIBUTIONS))
+    return v
 
 
 @dataclass
@@ -70,6 +81,7 @@ class PointRuns:
     base: dict
     params: list[dict] = field(default_factory=list)       # fitted_parameters() entries + "h", "fig"
     p_range: tuple[float, float] = (0.0, 0.0)
+    p_distribution: str = "uniform"  # of the supply pressure over p_range (pressure_range)
     p_lo: dict = field(default_factory=dict)
     p_hi: dict = field(default_factory=dict)
     gauge: dict = field(default_factory=dict)
@@ -221,7 +233,7 @@ class Predictions:
         if y is None or ya is None or yb is None:
             return None, None
         log = quantity in LOG_QUANTITIES and min(y, ya, yb) > 0.0
-        variances = [uncertainty.uniform_input_variance(*(np.log([ya, yb]) if log else (ya, yb)))]
+        variances = [uncertainty.input_variance(*(np.log([ya, yb]) if log else (ya, yb)), pr.p_distribution)]
         for kind in MISFIT_OF.get(quantity, (quantity,)):
             s2 = self.misfit(row, kind, log=True) if log else None
             if s2 is not None:
@@ -275,7 +287,8 @@ def plan_tasks(rows: list[dict], specs: Callable, settings: dict | None = None) 
         k = condition_key(r)
         if k in points:
             continue
-        pr = PointRuns(row=r, base={}, p_range=pressure_range(r, settings))
+        lo, hi, dist = pressure_range(r, settings)
+        pr = PointRuns(row=r, base={}, p_range=(lo, hi), p_distribution=dist)
         points[k] = pr
         tasks.append((r, None, None))
         slots.append((k, "base", None))

@@ -71,10 +71,18 @@ def linear_variance(g: np.ndarray, C: np.ndarray) -> float:
     return float(g @ C @ g)
 
 
-def uniform_input_variance(y_at_lo: float, y_at_hi: float) -> float:
-    """Variance of y when an input is uniform over [a, b] and y is linear between y(a) and y(b):
-    var = (y(b) - y(a))^2 / 12."""
-    return (y_at_hi - y_at_lo) ** 2 / 12.0
+#: the variance of a distribution over [a, b] as (b - a)^2 / divisor (JCGM 100:2008, the GUM, 4.3.7 and 4.3.9):
+#: uniform when every value in the range is as likely; the symmetric triangular when values near the middle are
+#: more likely than near the ends
+INPUT_DISTRIBUTIONS = {"uniform": 12.0, "triangular": 24.0}
+
+
+def input_variance(y_at_lo: float, y_at_hi: float, distribution: str = "uniform") -> float:
+    """Variance of y when an input follows ``distribution`` (:data:`INPUT_DISTRIBUTIONS`) over [a, b] and y is
+    linear between y(a) and y(b): var = (y(b) - y(a))^2 / 12 (uniform) or / 24 (symmetric triangular)."""
+    if distribution not in INPUT_DISTRIBUTIONS:
+        raise ValueError(f"distribution {distribution!r}: one of {', '.join(INPUT_DISTRIBUTIONS)}")
+    return (y_at_hi - y_at_lo) ** 2 / INPUT_DISTRIBUTIONS[distribution]
 
 
 def interval(y: float, variances: Sequence[float], z: float) -> tuple[float, float]:
