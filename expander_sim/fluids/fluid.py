@@ -117,6 +117,14 @@ def _sat_p_vec(tab, p):
 
 
 @njit(cache=True, fastmath=False)
+def _h_sat_T(tab, T, x):
+    """(p_sat(T) [Pa], h [J/kg] at quality x on the dome at that pressure): :meth:`Fluid.h_saturated`'s numbers."""
+    p = psat_of_T(tab, T)[0]
+    Ts, vl, vv, hl, hv, sl, sv, st = sat_of_p(tab, p)
+    return p, hl + x * (hv - hl)
+
+
+@njit(cache=True, fastmath=False)
 def _psat_vec(tab, T):
     n = T.shape[0]
     out = np.empty(n)
@@ -306,6 +314,18 @@ class Fluid:
         h = hl + xx * (hv - hl)
         return {"rho": (1.0 / v).reshape(shape), "u": (h - pp * v).reshape(shape), "h": h.reshape(shape),
                 "s": (sl + xx * (sv - sl)).reshape(shape), "T": T.reshape(shape)}
+
+    def h_saturated(self, T: float, x: float) -> float:
+        """Enthalpy [J/kg] at quality x [-] on the saturation line at temperature T [K], one scalar:
+        ``state_px(p_sat(T), x)["h"]``, the same number without their array handling (a wall heat balance asks
+        for it at every wall temperature it tries). Raises InputError as they do."""
+        t = self.table
+        if (type(T) is float and type(x) is float and t.has_dome and 0.0 <= x <= 1.0  # noqa: E721
+                and t.T_lo * (1 - 1e-12) <= T <= t.T_dome * (1 + 1e-12)):
+            p, h = _h_sat_T(t, T, x)
+            if t.p_lo * (1 - 1e-12) <= p <= t.p_dome * (1 + 1e-12):
+                return float(h)
+        return float(np.asarray(self.state_px(float(np.asarray(self.p_sat(T))), x)["h"]))
 
     def T_sat(self, p):
         """Saturation (dew, for pseudo-pure fluids) temperature [K] at pressure p [Pa]."""

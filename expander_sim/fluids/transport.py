@@ -191,8 +191,7 @@ def _saturated_enthalpy(fluid, T: float, x: float) -> float:
     table, or where T is outside the table's saturation range (a wall hotter than the supply's saturation
     temperature) from CoolProp's saturation line, cached."""
     try:
-        p = float(np.asarray(fluid.p_sat(T)))
-        return float(np.asarray(fluid.state_px(p, x)["h"]))
+        return fluid.h_saturated(float(T), float(x))
     except Exception:  # noqa: BLE001
         key = f"{'h_l' if x == 0.0 else 'h_v'}:{_coolprop_name(fluid)}:{T:.6f}"
         cached = _load_cache().get(key)
