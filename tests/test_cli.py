@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from expander_sim.cli import main
+from expander_sim.errors import InputError
 from expander_sim.units import parse_quantity
 
 JSON_KEYS = ["torque_indicated_Nm", "torque_brake_Nm", "power_indicated_W", "mass_flow_kg_s",
@@ -33,6 +34,22 @@ def run_cli(args, capsys):
 ])
 def test_units(text, kind, expected):
     assert parse_quantity(text, kind, "f") == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("text,expected", [("1MPa", 1e6), ("1MPA", 1e6), ("5mbar", 500.0), ("10BAR", 1e6),
+                                           ("10KPA", 1e4)])
+def test_units_case_free_except_the_mega_milli_prefix(text, expected):
+    assert parse_quantity(text, "pressure", "p") == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("text", ["1mPa", "1mpa", "0.01Mbar", "5MBAR"])
+def test_units_mega_milli_by_case_else_refused(text):
+    """Matched without case, "1mPa" was read as 1 MPa and "0.01Mbar" as 1 Pa (an outside probe): the case of
+    M/m is the unit, so a spelling that does not say which is refused, naming the value and both units."""
+    with pytest.raises(InputError) as ei:
+        parse_quantity(text, "pressure", "p")
+    msg = str(ei.value)
+    assert ei.value.field == "p" and text in msg and "MPa is mega" in msg and "\n" not in msg
 
 
 def test_run_json_contract_and_traces(capsys):
