@@ -305,6 +305,26 @@ def test_friction_alone_runs_at_the_given_wall_temperature(capsys):
     assert out["120C"]["torque_friction_Nm"] < out["20C"]["torque_friction_Nm"]
 
 
+def test_friction_alone_runs_at_the_default_wall_temperature(capsys):
+    """Without heat and without --T-wall, the running friction's oil is at the wall temperature a heat model would
+    take (steam: between the exhaust saturation and the supply temperatures), not the motored test's 303 K (an
+    outside probe: a 10 bar uni-flow's friction 2.6 times the one of --losses all)."""
+    from expander_sim.fluids import get_fluid
+    from expander_sim.losses.wall_params import default_wall_temperature
+
+    rc, o, err = run_cli(["run", "--geometry", "uniflow", "--fluid", "steam", "--p", "10bar", "--rpm", "600",
+                          "--losses", "friction", "--json"], capsys)
+    assert rc == 0, err
+    r = json.loads(o)
+    fl = get_fluid("steam")
+    T_expected = default_wall_temperature(fl, 10e5, r["p_exhaust_Pa"], r["T_supply_K"])
+    assert 373.0 < T_expected < 453.0 and r["T_wall_K"] == pytest.approx(T_expected)
+    rc, o, err = run_cli(["run", "--geometry", "uniflow", "--fluid", "steam", "--p", "10bar", "--rpm", "600",
+                          "--losses", "friction", "--T-wall", f"{T_expected}K", "--json"], capsys)
+    assert rc == 0, err
+    assert json.loads(o)["torque_friction_Nm"] == pytest.approx(r["torque_friction_Nm"], rel=1e-12)
+
+
 def test_sweep_runs_a_repeated_point_once(tmp_path, capsys):
     out = tmp_path / "d.csv"
     rc, _o, err = run_cli(["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--p", "10bar", "--p", "1MPa",
