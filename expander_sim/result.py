@@ -141,7 +141,10 @@ def exhaust_temperature(fl, p: float, h: float, phase: str) -> float | None:
     if phase == "wet":
         return float(np.asarray(fl.T_sat(p)))
     lim = fl.limits
-    T_lo = float(np.asarray(fl.T_sat(p))) + 1e-6 if phase == "superheated" else 1.01 * float(lim["T_sat_min"])
+    # the bracket's cold end: just above the dew line, or for a gas with no dome at p the table's own lowest
+    # single-phase temperature there (a fixed 1.01 T_sat_min lay below it for air, helium and R404A at 1 atm,
+    # and every such exhaust temperature was None)
+    T_lo = float(np.asarray(fl.T_sat(p))) + 1e-6 if phase == "superheated" else fl.T_single_phase_min(p)
 
     def f(T: float) -> float:
         return fl.h_pT(p, T) - h
@@ -195,6 +198,13 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
         note = (f"the net exhaust flow's mean enthalpy ({h_out / 1e3:.4g} kJ/kg) is below the saturated liquid's at "
                 f"{op.p_exhaust / 1e5:.4g} bar: the net flow ({res.m_out_kg:.3g} kg per cycle) is too small against "
                 "the flows out and back for a mean exhaust state (its mean enthalpy is kept: no dryness)")
+    T_out = (exhaust_temperature(case.fluid, op.p_exhaust, h_out, ex_phase)
+             if h_out is not None and ex_phase != "none" else None)
+    if T_out is None and h_out is not None and ex_phase in ("superheated", "single-phase"):
+        note = (f"the net exhaust flow's mean enthalpy ({h_out / 1e3:.4g} kJ/kg) lies beyond the fluid table's "
+                f"temperatures at {op.p_exhaust / 1e5:.4g} bar (up to {case.fluid.limits['T_max']:.4g} K): the net flow "
+                f"({res.m_out_kg:.3g} kg per cycle) is too small against the flows out and back for a mean exhaust "
+                "state (its mean enthalpy is kept: no exhaust temperature)")
     dh_s = case.dh_s
     disp = float(sm.displacement_m3)
     return Result(
@@ -208,8 +218,7 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
         filling_factor=m_in / (sup.rho * disp * sm.n_ch) if disp > 0 else None,
         isentropic_efficiency=res.work_J / (m_in * dh_s) if m_in > 0 and dh_s > 0 else None,
         exhaust_quality=x_out, exhaust_phase=ex_phase, h_exhaust_J_kg=h_out, exhaust_note=note,
-        T_exhaust_K=(exhaust_temperature(case.fluid, op.p_exhaust, h_out, ex_phase)
-                     if h_out is not None and ex_phase != "none" else None),
+        T_exhaust_K=T_out,
         heat_to_wall_J=float(-res.heat_J.sum()),
         converged=bool(res.converged), convergence_reason=res.convergence_reason, cycles=res.cycles,
         mass_balance_rel=res.mass_balance_rel,

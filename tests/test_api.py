@@ -194,3 +194,25 @@ def test_starts_callbacks_and_cases_of_the_wrong_kind_are_one_input_error():
     with pytest.raises(InputError) as e:
         list(sweep([{"rpm": 300.0}], jobs=1, progress=3, **common))
     assert e.value.field == "progress"
+
+
+def test_exhaust_temperature_of_a_gas_without_a_dome_at_the_exhaust():
+    """Air (no dome tabulated) and helium (its dome below 0.7 bar) exhaust at 1 atm as single-phase gases: the
+    mixed-cup temperature is the table's state with the mean enthalpy (it was None: the root bracket started
+    below the table's single-phase range; an outside probe)."""
+    from expander_sim.fluids import get_fluid
+
+    for fluid in ("air", "helium"):
+        r = run_case(geometry="uniflow", inlet="solenoid", fluid=fluid, p_supply=10e5, rpm=600.0)
+        assert r.exhaust_phase == "single-phase" and r.exhaust_note is None
+        fl = get_fluid(fluid)
+        assert 200.0 < r.T_exhaust_K < 320.0
+        assert fl.h_pT(r.p_exhaust_Pa, r.T_exhaust_K) == pytest.approx(r.h_exhaust_J_kg, rel=1e-9)
+
+
+def test_exhaust_beyond_the_table_says_why_it_has_no_temperature():
+    """A net flow tiny against the flows out and back (1.05 bar into 1 atm) has a mean enthalpy far beyond the
+    table (~5000 K): no exhaust temperature, and a note that says so (it was None with no note)."""
+    r = run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=1.05e5, rpm=600.0)
+    assert r.converged and r.T_exhaust_K is None and r.h_exhaust_J_kg > 3e6
+    assert "beyond the fluid table's temperatures" in r.exhaust_note and "\n" not in r.exhaust_note
