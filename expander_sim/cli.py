@@ -395,6 +395,8 @@ def cmd_optimise(a: argparse.Namespace) -> int:
         where = ", ".join(f"{k[:-4]} {f[k]:7.2f}" for k in d["variables"])
         print(f"  around    {where}: {f['objective_value']}")
     print(f"  {d['evaluations']} evaluations, converged {d['converged']}")
+    if d["note"]:
+        print(f"  note: {d['note']}")
     return 0
 
 

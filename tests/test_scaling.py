@@ -204,6 +204,24 @@ def test_optimise_json_contract_and_not_worse_than_thesis(capsys):
     assert r.power_brake_W == pytest.approx(d["value"], rel=1e-9)
 
 
+def test_optimise_not_converged_where_a_flatness_probe_beats_the_optimum(capsys):
+    """Nelder-Mead met its tolerances on the counter-flow's four angles, yet a probe 5 deg away beat its optimum by
+    0.27 % (an outside probe): converged is then false, and the note names the better angles to start from."""
+    assert main(["optimise", "--geometry", "counterflow", "--fluid", "steam", "--p", "10bar", "--rpm", "300",
+                 "--objective", "efficiency", "--flatness", "5", "--json", "--jobs", "1"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    best = max(d["flatness"], key=lambda f: f["objective_value"] or -1.0)
+    assert best["objective_value"] > d["value"] * (1 + 1e-3)  # the case: a probe beats the optimum
+    assert d["converged"] is False
+    assert "beats the optimum" in d["note"] and f"--exhaust-open {best['exhaust_open_deg']:g}" in d["note"]
+    # and where none does (a search that met its tolerances within its budget), converged and no note
+    assert main(["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--p", "10bar", "--rpm", "400",
+                 "--json", "--max-evaluations", "150", "--flatness", "3"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert all(f["objective_value"] is None or f["objective_value"] <= d["value"] * (1 + 1e-3) for f in d["flatness"])
+    assert d["note"] is None and d["converged"] is True
+
+
 def test_optimise_is_the_same_on_any_number_of_jobs(capsys):
     # the search is sequential; the runs after it (the optimum's cold re-run, the flatness probes) go to the
     # executor, and give the same answer bit for bit on one process or two

@@ -173,6 +173,7 @@ class Optimum:
     exhaust_close_deg: float | None = None
     exhaust_reading: str | None = None
     variables: list = field(default_factory=list)
+    note: str | None = None  # why ``converged`` is false though the search met its tolerances (flatness probes)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -341,6 +342,19 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     got = dict(zip(map(tuple, ok), cold_runs(ok)))
     flat = [{**dict(zip(names, x)), "objective_value": None if got.get(tuple(x)) is None
              else reported_value(got[tuple(x)], objective)} for x in probes]
+    # a probe that beats the optimum by more than the search's own tolerance (fatol, relative to the baseline's
+    # value) means the simplex stopped short of an optimum (Nelder-Mead can stall on a ridge: McKinnon, SIAM J.
+    # Optim. 9 (1998) 148): not converged, and the user is told where to start again
+    tol = 1e-3 * scale
+    beaten = [(objective_value(got[tuple(x)], objective), x) for x in ok if got.get(tuple(x)) is not None]
+    beaten = [(v, x) for v, x in beaten if v > best_v + tol]
+    note = None
+    if beaten:
+        v, x = max(beaten, key=lambda b: b[0])
+        flags = " ".join(f"--{k[:-4].replace('_', '-')} {x[j]:g}" for j, k in enumerate(names))
+        note = (f"a flatness probe beats the optimum by {100.0 * (v - best_v) / max(abs(best_v), 1e-30):.3g} % "
+                f"({objective} {v:.5g} against {best_v:.5g}): the search stopped short of an optimum; start it "
+                f"again there ({flags})")
     best = dict(zip(names, best_key))
     baseline = {**dict(zip(names, x_base)), "objective_value": reported_value(base_r, objective),
                 "torque_brake_Nm": base.torque_brake_Nm,
@@ -349,7 +363,8 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
         geometry=spec.name, fluid=base.fluid, inlet=base.inlet, p_supply_bar=p_supply / 1e5, rpm=rpm,
         objective=objective, objective_value=reported_value(best_r, objective), open_deg=best["open_deg"],
         close_deg=best["close_deg"],
-        evaluations=evaluations, converged=bool(res.success) and bool(best_r["converged"]), optimiser=OPTIMISER,
+        evaluations=evaluations, converged=bool(res.success) and bool(best_r["converged"]) and note is None,
+        optimiser=OPTIMISER, note=note,
         torque_indicated_Nm=best_r["torque_indicated_Nm"], torque_brake_Nm=best_r["torque_brake_Nm"],
         power_brake_W=best_r["power_brake_W"], isentropic_efficiency_brake=brake_efficiency(best_r),
         baseline=baseline, flatness=flat, result=best_r,
