@@ -73,7 +73,9 @@ def test_given_T_is_used():
     (dict(fluid="nitrogen", p=10e5, T=80.0), "T", ["K", "bar"]),
     # above nitrogen's tabulated dome (gas mode): the floor is the isentrope through its top (fuzz find)
     (dict(fluid="nitrogen", p=23.36e5, T=100.0), "T", ["133.74 K", "23.36 bar"]),
-    (dict(fluid="R245fa", p=25e5), "p", ["23.2 bar", "critical point 36.51 bar"]),
+    (dict(fluid="R245fa", p=25e5), "p", ["23.2 bar", "critical point is 36.51 bar"]),
+    # water's table is built to 40 bar, far below its critical point: the message says which limits it (probe find)
+    (dict(fluid="steam", p=1000e5), "p", ["up to 40 bar", "critical point is 220.6 bar"]),
     (dict(fluid="CO2", p=3e5), "p", ["triple point 5.18 bar"]),
     (dict(fluid="steam", p=-1.0), "p", ["bar"]),
     (dict(fluid="steam", p=math.inf), "p", ["bar"]),

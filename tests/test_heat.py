@@ -333,3 +333,19 @@ def test_rows_moved_to_another_wall_temperature_are_the_rows_packed_there(geomet
         return
     with pytest.raises(InputError, match="T-wall"):
         rows_at_wall_temperature(base.mach.heat_model, base.mach.heat_par, base.fluid, -1.0)
+
+
+def test_a_refused_heat_model_offers_every_model_the_machine_takes():
+    """A Wankel takes its own model and Adair's (no dimensions needed): a refused Woschni offered 'wankel' alone,
+    though adair runs (an outside probe); a piston machine is offered its three."""
+    from expander_sim.api import run_case
+    from expander_sim.assemble import assemble
+    from expander_sim.errors import InputError
+    from expander_sim.losses.wall_params import check_model
+
+    for machine, bad, offered in (("wankel", "woschni", "use wankel or adair"),
+                                  ("uniflow", "wankel", "use woschni or annand or adair")):
+        with pytest.raises(InputError) as ei:
+            run_case(geometry=machine, fluid="nitrogen", heat_model=bad)
+        assert ei.value.field == "heat-model" and offered in str(ei.value)
+    assert check_model("adair", assemble(geometry="wankel", fluid="nitrogen").sm.info) == "adair"

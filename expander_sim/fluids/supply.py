@@ -98,8 +98,12 @@ def check_pressure(fluid: str | Fluid, p: float, field: str) -> float:
         allowed += (f": {label} cannot exist as a fluid below its triple point {c.p_triple / 1e5:.3g} bar "
                     f"(it turns to solid)")
     elif math.isfinite(pv) and pv > hi and condensable(fl.name):
-        allowed += (f": the table stops below the critical point {c.p_crit / 1e5:.4g} bar, where a saturated "
-                    f"supply is no longer defined")
+        if hi >= 0.9 * c.p_crit:
+            allowed += (f": the table stops below the critical point {c.p_crit / 1e5:.4g} bar, where a saturated "
+                        f"supply is no longer defined")
+        else:  # a range chosen for the machines at hand, well below the critical point (water: 40 of 220.6 bar)
+            allowed += (f": expsim builds {label}'s table up to {hi / 1e5:.4g} bar (its critical point is "
+                        f"{c.p_crit / 1e5:.4g} bar)")
     raise InputError(field, _bar(pv) if math.isfinite(pv) else p, allowed)
 
 

@@ -96,9 +96,11 @@ def check_model(model_name: object, info: MachineInfo, field: str = "heat-model"
     name = model_name.strip().lower() if isinstance(model_name, str) else model_name
     if not isinstance(name, str) or name not in W.MODEL_NUMBERS:
         raise InputError(field, model_name, "one of " + ", ".join(W.MODEL_NUMBERS))
-    fits = PISTON_MODELS if info.kind is not MachineKind.WANKEL else ("wankel",)
-    if info.kind is MachineKind.USER:
-        fits = tuple(m for m in PISTON_MODELS if all(getattr(info, f) is not None for f in REQUIRES[m]))
+    # the models this machine can feed (what an error offers instead): the Wankel's own, or the piston models whose
+    # dimensions the machine file gives (Adair's needs none, so it fits a Wankel too)
+    fits = tuple(m for m in PISTON_MODELS if all(getattr(info, f) is not None for f in REQUIRES[m]))
+    if info.kind is MachineKind.WANKEL:
+        fits = ("wankel",) + fits
     if name == "wankel" and info.kind is not MachineKind.WANKEL:
         raise InputError(field, model_name, f"a model for this {info.kind.family} machine: "
                          f"'wankel' needs a Wankel machine; use {' or '.join(fits)}")
