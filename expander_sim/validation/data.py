@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..paths import data_root
+from .table_schema import FLUIDS, INLETS, MACHINES, check_rows  # noqa: F401 - the tables' names, here as before
 
 FILES = {
     "torque": "torque.csv",
@@ -37,9 +38,6 @@ FILES = {
     "known_misses": "known_misses.csv",
 }
 
-MACHINES = ("uniflow", "counterflow", "wankel")
-INLETS = ("solenoid", "port", "injector")
-FLUIDS = ("steam", "nitrogen", "air")
 
 _INT = {"rpm", "rpm_as_printed", "cycle_deg", "ref_tdc_deg"}
 # columns kept as text even though they may look numeric
@@ -82,11 +80,12 @@ def _convert(col: str, text: str) -> Any:
     if col in _STR:
         return text
     try:
-        if col in _INT:
-            return int(text)
-        return float(text)
+        v = float(text)
     except ValueError:
         return text
+    if col in _INT and v.is_integer():  # "300" and "300.0" alike; anything else stays as typed, for the checks
+        return int(v)
+    return v
 
 
 def header_comments(name: str) -> list[str]:
@@ -119,14 +118,23 @@ def read_csv(name: str) -> list[dict]:
 
 
 def _parse_csv(name: str, raw: bytes) -> list[dict]:
-    with io.StringIO(raw.decode("utf-8"), newline="") as fh:
-        lines = [ln for ln in fh if not ln.startswith("#") and ln.strip()]
-    reader = csv.DictReader(lines)
-    rows = []
-    for raw in reader:
-        if None in raw:
-            raise InputError(f"{name} row {reader.line_num}", raw[None], "no more cells than header columns")
-        rows.append({k: _convert(k, v if v is not None else "") for k, v in raw.items()})
+    """Typed rows of a table's bytes, checked against its schema (table_schema.py) where it has one."""
+    label = FILES.get(name, Path(name).name)
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark (some Windows editors write one) is not data
+    except UnicodeDecodeError as exc:
+        raise InputError(f"validation data file {label}", f"byte {exc.start}", "UTF-8 text") from None
+    with io.StringIO(text, newline="") as fh:
+        numbered = [(i, ln) for i, ln in enumerate(fh, 1) if not ln.startswith("#") and ln.strip()]
+    reader = csv.DictReader([ln for _, ln in numbered])
+    rows, lines = [], []
+    for raw_row in reader:
+        line = numbered[reader.line_num - 1][0] if reader.line_num - 1 < len(numbered) else reader.line_num
+        if None in raw_row:
+            raise InputError(f"{label} line {line}", raw_row[None], "no more cells than header columns")
+        rows.append({k: _convert(k, v if v is not None else "") for k, v in raw_row.items()})
+        lines.append(line)
+    check_rows(name, label, rows, lines, list(reader.fieldnames or []))
     return rows
 
 

@@ -24,6 +24,8 @@ import tomllib
 from functools import lru_cache
 from pathlib import Path
 
+from ..errors import InputError
+from ..parameter import check_range
 from .data import data_dir, load_dryness
 
 FILE = "sqa_line.toml"
@@ -31,8 +33,29 @@ FILE = "sqa_line.toml"
 
 @lru_cache(maxsize=None)
 def _file(path: str) -> dict:
-    with open(path, "rb") as fh:
-        return tomllib.load(fh)
+    """The line's file, checked: its UA's range inside (0, 10] W/K, its start value and its calibrated one inside
+    that range (a missing table, a text or a typo'd key is one line naming it, not a silent fallback)."""
+    try:
+        with open(path, "rb") as fh:
+            d = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(FILE, path, f"a readable TOML file ({str(exc).splitlines()[0]})") from None
+    for sec in d:
+        if sec not in ("calibration", "calibrated"):
+            raise InputError(f"{FILE}: {sec}", "an unknown key", "calibration, calibrated")
+    c = (d.get("calibration") or {}).get("UA_W_K")
+    if not isinstance(c, dict):
+        raise InputError(f"{FILE}: calibration.UA_W_K", "missing", "a table with value, min, max and source")
+    lo = check_range(f"{FILE}: calibration.UA_W_K.min", c.get("min"), 0.0, 10.0, lo_open=True, unit="W/K")
+    hi = check_range(f"{FILE}: calibration.UA_W_K.max", c.get("max"), lo, 10.0, unit="W/K")
+    check_range(f"{FILE}: calibration.UA_W_K.value", c.get("value"), lo, hi, unit="W/K")
+    cal = d.get("calibrated") or {}
+    for key in cal:
+        if key != "UA_W_K":
+            raise InputError(f"{FILE}: calibrated.{key}", "an unknown key", "UA_W_K")
+    if "UA_W_K" in cal:
+        check_range(f"{FILE}: calibrated.UA_W_K", cal["UA_W_K"], lo, hi, unit="W/K")
+    return d
 
 
 def path() -> Path:

@@ -9,17 +9,58 @@ from __future__ import annotations
 
 import math
 import tomllib
+from statistics import NormalDist
 from typing import Sequence
 
 import numpy as np
 
+from ..errors import InputError
+from ..parameter import check_range, is_number
 from . import data
 
 
+#: the numbers of uncertainty.toml: (section, key) -> (lo, hi, lo_open) of its ``value``
+_SETTINGS = {
+    ("supply_pressure", "sensor_full_scale_bar"): (0.0, 1000.0, True),
+    ("supply_pressure", "sensor_accuracy_fraction_of_full_scale"): (0.0, 0.5, False),
+    ("gauge_reading", "p_atm_bar"): (0.5, 1.2, False),
+    ("parameters", "fd_step_fraction_of_range"): (0.0, 0.5, True),
+    ("parameters", "bound_warning_fraction"): (0.0, 0.5, False),
+}
+
+
 def load_settings() -> dict:
-    """``validation_data/uncertainty.toml`` (the numbers and their sources)."""
-    with open(data.data_dir() / "uncertainty.toml", "rb") as f:
-        return tomllib.load(f)
+    """``validation_data/uncertainty.toml`` (the numbers and their sources), checked: a missing or
+    out-of-range number, an unknown section or a z that is not its confidence's is one line naming it."""
+    path = data.data_dir() / "uncertainty.toml"
+    try:
+        with open(path, "rb") as f:
+            d = tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError("uncertainty.toml", str(path), f"a readable TOML file ({str(exc).splitlines()[0]})") from None
+    known = {"confidence"} | {sec for sec, _ in _SETTINGS}
+    for sec in d:
+        if sec not in known:
+            raise InputError(f"uncertainty.toml: {sec}", "an unknown key", "one of " + ", ".join(sorted(known)))
+    for (sec, key), (lo, hi, lo_open) in _SETTINGS.items():
+        check_range(f"uncertainty.toml: {sec}.{key}.value", _entry(d, sec, key, "value"), lo, hi, lo_open=lo_open)
+    conf = d.get("confidence")
+    if not isinstance(conf, dict):
+        raise InputError("uncertainty.toml: confidence", "missing", "a table with value and z")
+    c = check_range("uncertainty.toml: confidence.value", conf.get("value"), 0.5, 0.9999)
+    z = NormalDist().inv_cdf(0.5 + c / 2.0)  # two-sided
+    zv = conf.get("z")
+    if not (is_number(zv) and abs(float(zv) - z) <= 1e-4 * z):
+        raise InputError("uncertainty.toml: confidence.z", zv, f"{z:.6f}, the two-sided normal quantile of "
+                         f"confidence.value {c:g}")
+    return d
+
+
+def _entry(d: dict, sec: str, key: str, field: str):
+    v = (d.get(sec) or {}).get(key)
+    if not isinstance(v, dict) or field not in v:
+        raise InputError(f"uncertainty.toml: {sec}.{key}", "missing", f"a table with {field} and source")
+    return v[field]
 
 
 def fd_step(x: float, lo: float, hi: float, fraction: float) -> float:

@@ -9,6 +9,7 @@ fluid and nominal supply pressure. Lookup rules (documented in the returned ``so
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +18,8 @@ import numpy as np
 from ..errors import InputError
 
 STEAM_NAMES = {"water", "steam", "h2o"}
+COLUMNS = ("rpm", "fluid", "p_supply_bar", "open_before_tdc_deg", "close_after_tdc_deg")  # and source
+GROUPS = ("steam", "nitrogen")  # a table's fluid column: the timings of the steam tests and of the gas tests
 
 
 def fluid_group(fluid_name: str | None) -> str:
@@ -31,23 +34,51 @@ class TimingTable:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> "TimingTable":
+        """The table of a CSV file, checked: every row's numbers finite (speed and pressure > 0), its fluid one of
+        the two timing groups, one row per (fluid, pressure, speed); a bad cell is one line naming the file, its
+        line and the column."""
         path = Path(path)
         if not path.is_file():
             raise InputError("timing_table", str(path), "an existing CSV file in valves/timings/")
-        with open(path, newline="") as f:
-            lines = [ln for ln in f if ln.strip() and not ln.lstrip().startswith("#")]
-        rows = []
-        for i, r in enumerate(csv.DictReader(lines)):
-            try:
-                rows.append({
-                    "rpm": float(r["rpm"]), "fluid": r["fluid"].strip().lower(),
-                    "p_supply_bar": float(r["p_supply_bar"]),
-                    "open": float(r["open_before_tdc_deg"]), "close": float(r["close_after_tdc_deg"]),
-                    "source": r.get("source", "").strip(),
-                })
-            except (KeyError, TypeError, ValueError) as exc:
-                raise InputError(f"{path.name} row {i + 1}", dict(r), "rpm,fluid,p_supply_bar,"
-                                 "open_before_tdc_deg,close_after_tdc_deg,source with numbers") from exc
+        try:
+            with open(path, newline="", encoding="utf-8-sig") as f:  # a byte-order mark is not data
+                numbered = [(i, ln) for i, ln in enumerate(f, 1) if ln.strip() and not ln.lstrip().startswith("#")]
+        except UnicodeDecodeError as exc:
+            raise InputError(f"timing table {path.name}", f"byte {exc.start}", "UTF-8 text") from None
+        reader = csv.DictReader([ln for _, ln in numbered], skipinitialspace=True)  # "a, b" as "a,b"
+        header = list(reader.fieldnames or [])
+        lacking = [c for c in COLUMNS if c not in header]
+        if lacking and numbered:
+            raise InputError(f"{path.name} line {numbered[0][0]}: header", ",".join(header),
+                             "the columns " + ",".join(COLUMNS) + ",source (lacking " + ", ".join(lacking) + ")")
+        rows, seen = [], {}
+        for r in reader:
+            line = numbered[min(reader.line_num, len(numbered)) - 1][0]
+            where = f"{path.name} line {line}"
+            if any(r.get(c) is None for c in COLUMNS) or None in r:  # a short row, or cells beyond the header's
+                cells = [v or "" for k, v in r.items() if k is not None] + list(r.get(None) or [])
+                raise InputError(where, ",".join(cells), f"the {len(header)} cells of the header ({','.join(header)})")
+            row = {"fluid": r["fluid"].strip().lower(), "source": (r.get("source") or "").strip()}
+            for col, key in (("rpm", "rpm"), ("p_supply_bar", "p_supply_bar"), ("open_before_tdc_deg", "open"),
+                             ("close_after_tdc_deg", "close")):
+                positive = key in ("rpm", "p_supply_bar")
+                try:
+                    v = float(r[col])
+                except ValueError:
+                    v = math.nan
+                if not math.isfinite(v) or (positive and not v > 0.0):
+                    raise InputError(f"{where}: {col}", r[col].strip(), "a finite number" + (" > 0" if positive else "")
+                                     + (" (rpm)" if key == "rpm" else " (bar)" if positive else " (crank deg)"))
+                row[key] = v
+            if row["fluid"] not in GROUPS:
+                raise InputError(f"{where}: fluid", r["fluid"].strip(), "one of " + ", ".join(GROUPS)
+                                 + " (the timing groups: steam for water, nitrogen for every gas)")
+            k = (row["fluid"], row["p_supply_bar"], row["rpm"])
+            if k in seen:
+                raise InputError(where, f"{k[0]} {k[1]:g} bar {k[2]:g} rpm", f"one row per fluid, pressure and speed "
+                                 f"(line {seen[k]} has the same)")
+            seen[k] = line
+            rows.append(row)
         if not rows:
             raise InputError(path.name, "no rows", "at least one timing row")
         return cls(path.stem, tuple(rows))

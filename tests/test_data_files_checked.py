@@ -1,0 +1,147 @@
+"""Bad cells in the data files a user edits are one line naming the file, its line, the column and what is
+allowed (the project's rule for bad input): the measured tables of validation_data/ (validation/table_schema.py),
+uncertainty.toml and sqa_line.toml, and the valve timing tables (valves/timing.py). Each case is one an outside
+probe found ending in a traceback, a NaN in every interval, or a row silently dropped, counted twice or misread."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from expander_sim.errors import InputError
+from expander_sim.paths import data_root
+from expander_sim.valves.timing import TimingTable
+
+SRC = data_root() / "validation_data"
+
+
+def _edit(tmp_path: Path, name: str, old: str, new: str, count: int = 1) -> Path:
+    d = tmp_path / "vd"
+    if not d.exists():
+        shutil.copytree(SRC, d)
+    f = d / name
+    text = f.read_text(encoding="utf-8")
+    assert old in text, old
+    f.write_text(text.replace(old, new, count), encoding="utf-8")
+    return d
+
+
+def _load_all(monkeypatch, d: Path) -> None:
+    from expander_sim.validation import data, sqa_line, uncertainty
+
+    monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(d))
+    sqa_line.reset_cache()
+    try:
+        for k in ("torque", "mass_flow", "dryness", "operating_conditions", "known_misses"):
+            data.read_csv(k)
+        uncertainty.load_settings()
+        sqa_line.calibrated_ua()
+    finally:
+        sqa_line.reset_cache()
+
+
+UNIFLOW_STEAM_300 = "uniflow,solenoid,steam,10,300,0.5376,"
+
+
+@pytest.mark.parametrize("file, old, new, field, words", [
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10,300,0.53x,", "torque.csv line 3: torque_measured_Nm",
+     ["0.53x", "finite number"]),
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10,300,nan,", "torque.csv line 3: torque_measured_Nm",
+     ["nan"]),
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10,300,0,", "torque.csv line 3: torque_measured_Nm",
+     ["non-zero"]),
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10,300,,", "torque.csv line 3: torque_measured_Nm",
+     ["empty", "measured row"]),
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10bar,300,0.5376,", "torque.csv line 3: p_supply_bar",
+     ["10bar"]),
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflw,solenoid,steam,10,300,0.5376,", "torque.csv line 3: machine",
+     ["uniflw", "uniflow, counterflow, wankel"]),
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,Steam,10,300,0.5376,", "torque.csv line 3: fluid", ["Steam"]),
+    ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10,-300,0.5376,", "torque.csv line 3: rpm",
+     ["-300", "integer"]),
+    ("torque.csv", "torque_measured_Nm,", "torque_measurd_Nm,", "torque.csv: header", ["lacking", "torque_measured_Nm"]),
+    ("torque.csv", ",measured,App. Table 2", ",measurd,App. Table 2", "torque.csv line 56: status", ["measurd"]),
+    ("mass_flow.csv", "uniflow,solenoid,steam,10,300,0.000435,", "uniflow,solenoid,steam,10,300,0,",
+     "mass_flow.csv line 2: mass_flow_kg_s", ["(0, 1]"]),
+    ("dryness.csv", "uniflow,solenoid,steam,10,300,0.9148,", "uniflow,solenoid,steam,10,300,91.48,",
+     "dryness.csv line 2: x_exhaust", ["91.48"]),
+    ("operating_conditions.csv", ",balance,", ",Balance,", "operating_conditions.csv line 2: wall", ["Balance"]),
+    ("operating_conditions.csv", "uniflow,solenoid,nitrogen,10,,,303,", "uniflow,solenoid,nitrogen,10,,,303K,",
+     "operating_conditions.csv line 3: T_supply_K", ["303K"]),
+    ("operating_conditions.csv", "uniflow,solenoid,steam,10,8,12,", "uniflow,solenoid,steam,10,12,8,",
+     "operating_conditions.csv line 2: p_supply_min_bar", ["p_supply_max_bar"]),
+    ("known_misses.csv", ",500,-6.10,", ",500,abc,", "known_misses.csv line 6: error_pct", ["abc"]),
+    ("sqa_line.toml", "UA_W_K = 0.709535", "UA_W_K = nan", "sqa_line.toml: calibrated.UA_W_K", ["nan"]),
+    ("sqa_line.toml", "UA_W_K = 0.709535", "UA_WK = 0.7", "sqa_line.toml: calibrated.UA_WK", ["UA_W_K"]),
+    ("uncertainty.toml", "z = 1.959964", "z = -1.96", "uncertainty.toml: confidence.z", ["1.959964"]),
+    ("uncertainty.toml", "[parameters]", "[parameter]", "uncertainty.toml: parameter", ["unknown"]),
+])
+def test_a_bad_cell_is_one_line_naming_it(tmp_path, monkeypatch, file, old, new, field, words):
+    d = _edit(tmp_path, file, old, new)
+    with pytest.raises(InputError) as ei:
+        _load_all(monkeypatch, d)
+    msg = str(ei.value)
+    assert ei.value.field == field, msg
+    assert "\n" not in msg and all(w in msg for w in words), msg
+
+
+def test_a_repeated_point_is_refused_not_counted_twice(tmp_path, monkeypatch):
+    row = next(ln for ln in (SRC / "torque.csv").read_text().splitlines() if ln.startswith(UNIFLOW_STEAM_300))
+    d = _edit(tmp_path, "torque.csv", row, row + "\n" + row)
+    with pytest.raises(InputError, match="one row per point"):
+        _load_all(monkeypatch, d)
+
+
+def test_a_byte_order_mark_and_a_non_utf8_byte(tmp_path, monkeypatch):
+    d = _edit(tmp_path, "torque.csv", "machine,", "\ufeffmachine,")
+    _load_all(monkeypatch, d)  # a BOM is not data
+    (d / "torque.csv").write_bytes((d / "torque.csv").read_bytes().replace(b"App. Table 2", b"App. T\xe8ble 2", 1))
+    with pytest.raises(InputError, match="torque.csv.*byte .*UTF-8"):
+        _load_all(monkeypatch, d)
+
+
+def test_the_shipped_files_pass(monkeypatch):
+    _load_all(monkeypatch, SRC)
+
+
+# ---------------------------------------------------------------------------------- valve timing tables
+TIMINGS = data_root() / "valves" / "timings" / "uniflow_solenoid.csv"
+
+
+def _table(tmp_path: Path, old: str | None, new: str = "", raw: bytes | None = None) -> Path:
+    f = tmp_path / "uniflow_solenoid.csv"
+    text = TIMINGS.read_text(encoding="utf-8")
+    if old is not None:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    f.write_bytes(raw if raw is not None else text.encode("utf-8"))
+    return f
+
+
+NITROGEN_300 = next(ln for ln in TIMINGS.read_text().splitlines() if ln.startswith("300,nitrogen,10,"))
+
+
+@pytest.mark.parametrize("new, words", [
+    (NITROGEN_300.replace("300,nitrogen,10,", "300,nitrogen,nan,"), ["p_supply_bar", "'nan'", "> 0"]),
+    (NITROGEN_300.replace("300,nitrogen,", "inf,nitrogen,"), ["rpm", "'inf'"]),
+    (NITROGEN_300.replace("300,nitrogen,", "-300,nitrogen,"), ["rpm", "'-300'"]),
+    (NITROGEN_300.replace("300,nitrogen,", "300,N2,"), ["fluid", "'N2'", "steam, nitrogen"]),
+    (NITROGEN_300 + "\n" + NITROGEN_300, ["one row per fluid, pressure and speed"]),
+    (NITROGEN_300.replace("300,nitrogen,10,", "300,nitrogen,10,,"), ["cells of the header"]),
+])
+def test_a_bad_timing_row_is_one_line_naming_it(tmp_path, new, words):
+    with pytest.raises(InputError) as ei:
+        TimingTable.from_csv(_table(tmp_path, NITROGEN_300, new))
+    msg = str(ei.value)
+    assert "uniflow_solenoid.csv line" in msg and "\n" not in msg and all(w in msg for w in words), msg
+
+
+def test_timing_table_encoding(tmp_path):
+    t0 = TimingTable.from_csv(TIMINGS)
+    bom = TimingTable.from_csv(_table(tmp_path, None, raw=b"\xef\xbb\xbf" + TIMINGS.read_bytes()))
+    assert bom.rows == t0.rows
+    spaced = TimingTable.from_csv(_table(tmp_path, None, raw=TIMINGS.read_bytes().replace(b",", b", ")))
+    assert [r["open"] for r in spaced.rows] == [r["open"] for r in t0.rows]
+    with pytest.raises(InputError, match="uniflow_solenoid.csv.*byte .*UTF-8"):
+        TimingTable.from_csv(_table(tmp_path, None, raw=TIMINGS.read_bytes().replace(b"Table", b"T\xe8ble", 1)))
