@@ -223,6 +223,16 @@ def _sweep_row_problem(row: dict) -> str | None:
                 return f"{c} {v!r} is not a finite number"
     if row.get("converged") not in ("True", "False"):
         return f"converged {row.get('converged')!r} is not True or False"
+    # the point's inputs as its cells show them and as its key holds them: a speed or pressure edited by hand
+    # would keep another point's numbers under its name, and that point would never run
+    inputs = dict(part.split("=", 1) for part in (row.get("case_key") or "").split(";") if "=" in part)
+    for col, key, scale in (("rpm", "rpm", 1.0), ("p_supply_bar", "p_supply", 1e5)):
+        try:
+            shown, keyed = float(row.get(col) or "nan") * scale, float(inputs.get(key, "nan"))
+        except ValueError:
+            continue
+        if math.isfinite(keyed) and not math.isclose(shown, keyed, rel_tol=1e-6):
+            return f"{col} {row.get(col)} is not the point of its case_key ({key}={inputs[key]})"
     return None
 
 

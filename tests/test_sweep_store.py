@@ -208,3 +208,20 @@ def test_an_error_message_shows_a_huge_value_cut_short_in_one_line():
     e = InputError("rpm", 10**5000, "a speed")  # no repr at all for an int this long in Python 3.11
     assert str(e).startswith("rpm: <an int of about 5000 digits> is not allowed") and "\n" not in str(e)
     assert len(str(InputError("rpm", 10**400, "a speed"))) < 350
+
+
+def test_a_row_whose_speed_or_pressure_was_edited_is_refused(tmp_path):
+    """A row's rpm or p_supply_bar edited by hand kept the other point's numbers under the new name, and that
+    point never ran again (an outside probe): the cells must be the point of the row's case_key."""
+    from expander_sim.cli import _sweep_row_problem
+
+    cols = ["p_supply_bar", "rpm", "torque_indicated_Nm", "converged"]
+    path = tmp_path / "t.csv"
+    key = "fluid=nitrogen;geometry=uniflow;p_supply=1000000.0;rpm=300.0"
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n10,300,0.4,True,{key}\n")
+    s = SweepStore(path, cols, _sweep_row_problem)  # as written: kept
+    s.close()
+    for row, col in (("10,350,0.4,True", "rpm 350"), ("15,300,0.4,True", "p_supply_bar 15")):
+        path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n{row},{key}\n")
+        with pytest.raises(InputError, match=f"line 2: {col} is not the point of its case_key"):
+            SweepStore(path, cols, _sweep_row_problem)
