@@ -405,6 +405,11 @@ def test_data_directories_that_do_not_exist_are_named(tmp_path, monkeypatch, cap
     monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(tmp_path))  # a directory without the tables
     assert main(["validate", "--machine", "uniflow", "--quiet"]) == 2
     assert "torque.csv" in capsys.readouterr().err
+    monkeypatch.delenv("EXPSIM_VALIDATION_DATA")
+    monkeypatch.setenv("EXPSIM_DATA", str(tmp_path))  # a directory without machines: say so, not "one of  or"
+    assert main(["run", "--geometry", "uniflow"]) == 2
+    err = capsys.readouterr().err
+    assert "geometries (it holds none)" in err and "one of  or" not in err
 
 
 def test_a_flag_that_takes_one_value_given_twice_is_one_line(capsys):

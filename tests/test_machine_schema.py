@@ -108,7 +108,17 @@ def _breaks(name: str) -> list:
         ("calibration plan with a bad fit series", lambda d: d.setdefault("calibrate", {}).__setitem__(
             inlet, {"parameters": ["h_cond"], "fit": ["steam"]}), f"calibrate.{inlet}.fit", "\"<fluid>:<supply bar>\""),
     ]
+    cal = next((k for k in d0.get("calibration", {}) if t != "user" and k in _geometry_numbers(name)), None)
+    if cal is not None:  # a number set both in [geometry] and in [calibration.*]: the calibration's ran, silently
+        out.append(("a number in geometry and in calibration",
+                    lambda dd, k=cal: dd["geometry"].__setitem__(k, 1.5), f"geometry.{cal}", "set in one place only"))
     return [(name, *b) for b in out]
+
+
+def _geometry_numbers(name: str) -> list[str]:
+    from expander_sim.machine.schema import known_keys
+
+    return known_keys(_data(name)["type"], "geometry")
 
 
 def _assert_refused(load, tmp_path: Path, name: str, d: dict, mutate, field: str, fragment: str) -> None:
@@ -208,6 +218,12 @@ USER_BREAKS = [
     ("a window shut for 0.1 deg", _set("paths.0.area", {"type": "cosine_window", "open_deg": 0.5, "close_deg": 0.4,
                                                         "diameter_mm": 6.0, "k": 1.0, "phase": "absolute"}),
      "paths[0].area.close_deg", "a shorter open (or shut) spell"),
+    # twenty-second session (a probe of data files): two chambers the paths never join (200 cycles to an
+    # unbalanced end), and two paths of one name (the timing and the traces keep one of them)
+    ("no route from the supply to the exhaust", lambda d: (d["chambers"].append(copy.deepcopy(d["chambers"][0])),
+                                                          d["paths"][1].update(a=1)),
+     "paths", "join the supply, through chambers, to the exhaust"),
+    ("two paths of one name", _set("paths.1.name", "suction"), "paths[1].name", "a name no other path has"),
     ("a name that is a path", _set("name", "../escaped"), "name", "no path separator"),
     ("a name with a newline", _set("name", "a\nb"), "name", "no path separator"),
 ]

@@ -220,6 +220,10 @@ def _check_calibration(label: str, data: dict, t: str) -> None:
                 key = key_of(t, s, name)
                 for k in ("min", "max", "value"):
                     check_number(f"{where}.{k}", key, d[k])
+                sec = data.get(s)
+                if isinstance(sec, dict) and name in sec:  # both: the calibration's value is the one that runs
+                    raise InputError(f"{label}: {s}.{name}", sec[name], f"a number set in one place only "
+                                     f"([calibration.{name}] sets it too, and its value is the one a run takes)")
         par = loss_parameters().get(name)
         if par is not None:  # a loss model's parameter: inside the model's physical range
             for k in ("min", "max", "value"):

@@ -215,5 +215,7 @@ def load_machine(name_or_path: str) -> MachineSpec:
     else:
         p = geometries_dir() / f"{s}.toml"
         if not p.is_file():
-            raise InputError("geometry", s, "one of " + ", ".join(builtin_machines()) + " or a path to a TOML file")
+            known = builtin_machines()
+            raise InputError("geometry", s, ("one of " + ", ".join(known) if known else
+                                             f"a machine of {geometries_dir()} (it holds none)") + " or a path to a TOML file")
     return MachineSpec(read_toml(p, "geometry"), p)

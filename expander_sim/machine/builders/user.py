@@ -159,6 +159,8 @@ class User(Builder):
             Cd = _unum(pd, "Cd", where, USER_ITEMS["paths"])
             Ag, tinfo = _user_area(pd["area"], f"{where}.area", theta, cyc)
             name = str(pd.get("name", f"path{j}"))
+            if any(pth.name == name for pth in paths):  # the timing and the traces name a path by it
+                raise InputError(f"{where}.name", name, "a name no other path has")
             paths.append(FlowPathSample(name, pd["a"], pd["b"], Cd * Ag))
             if tinfo:
                 timing[name] = {**tinfo, "source": f"{spec.label} (user-defined area law)"}
@@ -171,6 +173,18 @@ class User(Builder):
             if not any(i in ab for ab in ends):
                 raise InputError(f"{spec.label}: chambers[{i}]", names[i], "a chamber with a path of area > 0 "
                                  "somewhere in the cycle")
+        # and the open paths must join the supply to the exhaust through the chambers: two chambers fed by the
+        # supply and emptied into the exhaust by paths that never meet ran 200 cycles to an unbalanced end
+        reached, edges = {"supply"}, [set(ab) for ab in ends]
+        while True:
+            more = {n for e in edges if e & reached for n in e} - reached
+            if not more:
+                break
+            reached |= more
+        if "exhaust" not in reached:
+            raise InputError(f"{spec.label}: paths", "no route from the supply to the exhaust",
+                             "paths (of area > 0 somewhere in the cycle) that join the supply, through chambers, "
+                             "to the exhaust")
         extra = spec.data.get("info", {})  # a table (checked on load)
         dims = {key.replace("_mm", "_m"): spec.params().num("info", key) * MM
                 for key in ("bore_mm", "stroke_mm") if key in extra}
