@@ -360,3 +360,25 @@ def test_a_case_key_run_case_does_not_take_is_named_by_the_plan():
     with pytest.raises(InputError) as e:  # it was a TypeError from every point's run
         plan(load_machine("uniflow"), [1e-5], ["nitrogen"], [10e5], [300.0], case={"bogus": 1})
     assert e.value.field == "case key"
+
+
+def test_a_tiny_size_keeps_only_nominal_speeds_in_range_and_a_failed_point_names_its_size(monkeypatch):
+    """A 0.001 cc uni-flow was refused because its injector's nominal speeds, scaled to equal piston speed, pass
+    30000 rpm, though the run was at 600 rpm on the solenoid; and a failed point's record had no size and no
+    inlet (an outside probe)."""
+    from expander_sim import api
+    from expander_sim.errors import SolverError
+    from expander_sim.machine import RPM_RANGE
+
+    spec = load_machine("uniflow")
+    tasks = plan(spec, [1e-9], ["steam"], [10e5], [600.0])
+    data = tasks[0]["data"]
+    assert all(RPM_RANGE[0] <= x <= RPM_RANGE[1] for v in data["tested_rpm"].values() for x in v)
+    assert max(data["scaling"]["tested_rpm_outside_range"]["injector"]) > RPM_RANGE[1]
+
+    def fail(**kw):
+        raise SolverError("no cyclic state")
+
+    monkeypatch.setattr(api, "run_case", fail)
+    rec = run_point(tasks[0])
+    assert rec["error"] == "no cyclic state" and rec["size_m3"] == pytest.approx(1e-9) and rec["inlet"] == "solenoid"

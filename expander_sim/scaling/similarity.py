@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..errors import InputError
-from ..machine import MachineSpec
+from ..machine import RPM_RANGE, MachineSpec
 
 # exponent of lambda by key; checked first (exact key names), then by unit suffix
 _BY_KEY: dict[str, float] = {
@@ -264,8 +264,15 @@ def scale_data(spec: MachineSpec, lam: float, name: str | None = None,
     data["scaling"] = {"base_machine": str(spec.path), "lambda": lam, "friction_rule": friction,
                        "rules": "docs/SCALING.md", "unchanged_unknown_keys": unchanged}
     if isinstance(data.get("tested_rpm"), dict):   # equal mean piston speed as the nominal speeds
-        data["tested_rpm"] = {k: [piston_speed_rpm(float(x), lam) for x in v]
-                              for k, v in data["tested_rpm"].items()}
+        # those beyond the machines' speed range dropped (a 0.001 cc uni-flow's injector speeds reach 37000 rpm),
+        # and an inlet left with none loses its list: they are nominal speeds, not the run's, and a size was
+        # refused over an inlet it does not run
+        scaled = {k: [piston_speed_rpm(float(x), lam) for x in v] for k, v in data["tested_rpm"].items()}
+        kept = {k: [x for x in v if RPM_RANGE[0] <= x <= RPM_RANGE[1]] for k, v in scaled.items()}
+        data["tested_rpm"] = {k: v for k, v in kept.items() if v}
+        dropped = {k: [x for x in scaled[k] if x not in kept[k]] for k in scaled if len(kept[k]) < len(scaled[k])}
+        if dropped:
+            data["scaling"]["tested_rpm_outside_range"] = dropped
     return Scaled(data, lam, unchanged)
 
 

@@ -64,7 +64,7 @@ def plan(spec: MachineSpec, sizes: list[float], fluids: list[str], pressures: li
                         raise InputError("rpm", f"{n:g}rpm", f"a speed whose equal-piston-speed speed at "
                                          f"{V * 1e6:g} cc ({rpm:.6g} rpm, --rule piston-speed) is in "
                                          f"[{RPM_RANGE[0]:g}, {RPM_RANGE[1]:g}] rpm")
-                    tasks.append({"data": data, "path": str(spec.path), "lam": lam, "rpm_base": float(n),
+                    tasks.append({"data": data, "path": str(spec.path), "lam": lam, "rpm_base": float(n), "size_m3": V,
                                   "case": {**(case or {}), "fluid": fl, "p_supply": float(p), "rpm": rpm},
                                   "objective": objective, "optimise": optimise,
                                   "max_evaluations": max_evaluations})
@@ -143,7 +143,9 @@ def run_point(task: dict) -> dict:
         return rec
     except SolverError as e:
         rec = {k: None for k in RECORD_KEYS}
-        rec.update(geometry=spec.name, fluid=kw["fluid"], p_supply_bar=kw["p_supply"] / 1e5,
+        # the point's own inputs, as a finished record names them: its size and inlet too (they were null)
+        rec.update(geometry=spec.name, inlet=kw.get("inlet") or spec.default_inlet(), fluid=kw["fluid"],
+                   p_supply_bar=kw["p_supply"] / 1e5, size_m3=task.get("size_m3"),
                    scale_factor=task["lam"], rpm=kw["rpm"], rpm_base=task["rpm_base"], converged=False,
                    error=str(e), loss_fractions={k: None for k in LOSS_KEYS})
         return rec
