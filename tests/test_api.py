@@ -216,3 +216,14 @@ def test_exhaust_beyond_the_table_says_why_it_has_no_temperature():
     r = run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=1.05e5, rpm=600.0)
     assert r.converged and r.T_exhaust_K is None and r.h_exhaust_J_kg > 3e6
     assert "beyond the fluid table's temperatures" in r.exhaust_note and "\n" not in r.exhaust_note
+
+
+def test_a_supply_at_the_tables_top_says_what_to_change():
+    """--T 500C on steam (the table's top, accepted) left the table at the cycle's start with no hint (an outside
+    probe): the message now names the table's top and the flags that move the start inside it."""
+    from expander_sim.errors import SolverError
+
+    with pytest.raises(SolverError) as ei:
+        run_case(geometry="uniflow", fluid="steam", p_supply=10e5, T_supply=773.15, rpm=600.0)
+    msg = str(ei.value)
+    assert "at the start of the cycle" in msg and "table's top (773.1 K)" in msg and "--T" in msg

@@ -367,7 +367,11 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
     where = (f"the table covers {tab.p_lo / 1e5:.4g} to {tab.p_hi / 1e5:.4g} bar, up to {tab.T_max:.4g} K, "
              "vapour and wet states")
     if rows.size == 0:
-        return f"chamber state left the fluid property table at the start of the cycle ({where})"
+        # the cycle starts from the chambers' start state (the exhaust pressure at the supply temperature) or the
+        # state a cycle before left: a supply at the table's top leaves no room for the heating of the first steps
+        return (f"chamber state left the fluid property table at the start of the cycle ({where}): a supply "
+                f"temperature near the table's top ({tab.T_max:.4g} K) leaves no room for the heating by "
+                "recompression and the wall; a lower --T, or --p-exhaust inside the table, starts it")
     j = int(rows[-1])
     p, T = out_st[j, :, COL_P], out_st[j, :, COL_T]
     deg = span_deg * j / n_out
