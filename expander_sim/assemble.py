@@ -14,12 +14,14 @@ import numpy as np
 from .errors import InputError
 from .fluids import get_fluid
 from .fluids.fluid import Fluid
+from .fluids.transport import has_condensation
 from .fluids.supply import (SupplyState, check_pressure, exhaust_pressure, isentropic_exhaust_enthalpy,
                              supply_state)
 from .geometry.info import MachineKind
 from .losses.friction import FRICTION_PARAMS
 from .losses.leakage import LEAKAGE_PARAMS, leakage_paths
 from .losses.wall import N_PAR
+from .losses.wall_balance import WALL_BALANCE_KEYS
 from .losses.wall_params import (HEAT_PARAMS, WALL_PARAMS, check_model, default_model, default_wall_temperature,
                                  pack_machine_wall, rows_at_wall_temperature)
 from .machine import FlowPathSample, MachineSpec, OperatingPoint, SampledMachine, load_machine
@@ -81,6 +83,7 @@ class Case:
     friction_params: dict = field(default_factory=dict)
     wall_solved: bool = False        # T_wall is the first guess of the wall heat balance (losses/wall_balance.py)
     heat_values: dict = field(default_factory=dict)
+    wall_note: str | None = None     # why the wall is at its default temperature, neither solved nor imposed
 
     @property
     def dh_s(self) -> float:
@@ -231,11 +234,19 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     # the wall temperature is solved from the machine's heat balance unless imposed (--T-wall, or
     # wall="fixed") or the machine file gives no outer surface to lose heat through
     solved = heat_on and "wall_balance" in spec.data and (wall == "balance" or (wall is None and T_wall is None))
+    wall_note = None
+    if heat_on and not solved and T_wall is None and wall != "fixed":
+        if wall == "balance":  # asked for, and nothing to solve it with: not a silent imposed wall
+            raise InputError("wall", wall, f"a machine file with a [wall_balance] section (its outer surface: "
+                             f"{', '.join(WALL_BALANCE_KEYS)}); {spec.label} has none: impose the wall with T_wall")
+        rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
+        wall_note = (f"the wall is at the default {T_w:.4g} K ({rule}): {spec.label} has no [wall_balance] to solve "
+                     "its heat balance with (--T-wall imposes another)")
     return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=isentropic_exhaust_enthalpy(fl, sup, p_exhaust),
                 mach=mach, supply_paths=supply_paths, exhaust_paths=exhaust_paths, labels=labels, y0=y0,
                 enabled=enabled, leak_names=leak_names, T_wall=T_w,
                 heat_model=model_name if heat_on else None, friction_params=friction, wall_solved=solved,
-                heat_values=values)
+                heat_values=values, wall_note=wall_note)
 
 
 def _operating_point(spec: MachineSpec, exhaust_open_deg: float | None, exhaust_close_deg: float | None,

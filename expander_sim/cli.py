@@ -175,8 +175,9 @@ def _warn(r: dict) -> None:
     """One stderr line per caveat of a finished run: the figures are printed anyway (exit 0)."""
     if not r["converged"]:
         sys.stderr.write(f"expsim: warning: not converged: {r['convergence_reason']}\n")
-    if r.get("exhaust_note"):
-        sys.stderr.write(f"expsim: warning: {r['exhaust_note']}\n")
+    for note in ("exhaust_note", "wall_note"):
+        if r.get(note):
+            sys.stderr.write(f"expsim: warning: {r[note]}\n")
 
 
 def cmd_run(a: argparse.Namespace) -> int:

@@ -85,6 +85,8 @@ class Result:
     convergence_reason: str | None = None
     # None, or why the exhaust figures (h_exhaust_J_kg, T_exhaust_K, exhaust_quality) are None
     exhaust_note: str | None = None
+    # None, or why the wall temperature is a default, neither solved from the machine's heat balance nor imposed
+    wall_note: str | None = None
     # the highest chamber pressure at the converged cycle's accepted steps [Pa] (GT-POWER's peak cylinder
     # pressure; the thesis's p-V figures say whether a chamber filled to the supply)
     p_peak_Pa: float | None = None
@@ -218,6 +220,7 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
         filling_factor=m_in / (sup.rho * disp * sm.n_ch) if disp > 0 else None,
         isentropic_efficiency=res.work_J / (m_in * dh_s) if m_in > 0 and dh_s > 0 else None,
         exhaust_quality=x_out, exhaust_phase=ex_phase, h_exhaust_J_kg=h_out, exhaust_note=note,
+        wall_note=case.wall_note,
         T_exhaust_K=T_out,
         heat_to_wall_J=float(-res.heat_J.sum()),
         converged=bool(res.converged), convergence_reason=res.convergence_reason, cycles=res.cycles,

@@ -227,3 +227,16 @@ def test_a_supply_at_the_tables_top_says_what_to_change():
         run_case(geometry="uniflow", fluid="steam", p_supply=10e5, T_supply=773.15, rpm=600.0)
     msg = str(ei.value)
     assert "at the start of the cycle" in msg and "table's top (773.1 K)" in msg and "--T" in msg
+
+
+def test_a_wall_neither_solved_nor_imposed_says_so():
+    """A machine file without [wall_balance] ran its wall at the default temperature with nothing said, and a
+    torque that moved (an outside probe): the result carries a wall_note; wall="balance" on it is refused."""
+    from expander_sim.errors import InputError
+
+    r = run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=600.0)
+    assert r.wall_note is not None and "no [wall_balance]" in r.wall_note and f"{r.T_wall_K:.4g} K" in r.wall_note
+    assert run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=600.0, T_wall=310.0).wall_note is None
+    assert run_case(geometry="uniflow", fluid="nitrogen", p_supply=10e5, rpm=300.0).wall_note is None  # solved
+    with pytest.raises(InputError, match="wall: 'balance'.*\\[wall_balance\\] section"):
+        run_case(geometry="pdsim_piston", fluid="nitrogen", wall="balance")
