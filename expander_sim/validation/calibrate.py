@@ -191,6 +191,15 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
     spec = load_machine(machine)
     inlet = spec._check_inlet(inlet)
     plan = fit_plan(spec, inlet)
+    # every series the plan names has measured torques of this machine and inlet: a typo ("stem:10") or a
+    # pressure the thesis did not test is named, not one line that the fit had nothing to fit
+    have = sorted({(r["fluid"], float(r["p_supply_bar"]))
+                   for r in data.load_torque(machine=machine, inlet=inlet, status="measured")})
+    for fluid, p in plan["series"]:
+        if (fluid, float(p)) not in have:
+            raise InputError(f"{spec.label}: calibrate.{inlet}.fit", f"{fluid}:{p:g}",
+                             f"a series with measured torques of {machine}/{inlet} in validation_data/torque.csv ("
+                             + (", ".join(f"{f}:{q:g}" for f, q in have) or "it has none") + ")")
     if exclude:
         plan = without_series(plan, exclude)
         write = False
