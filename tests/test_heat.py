@@ -349,3 +349,32 @@ def test_a_refused_heat_model_offers_every_model_the_machine_takes():
             run_case(geometry=machine, fluid="nitrogen", heat_model=bad)
         assert ei.value.field == "heat-model" and offered in str(ei.value)
     assert check_model("adair", assemble(geometry="wankel", fluid="nitrogen").sm.info) == "adair"
+
+
+def test_the_constant_model_takes_its_coefficient_from_the_machine_file(tmp_path, monkeypatch):
+    """heat_model = "constant" was offered but its h_const could be given nowhere a run reads (an outside probe:
+    'h_const: None is not allowed'): it is the machine file's [calibration.h_const], and without one the message
+    says so."""
+    import shutil
+
+    from expander_sim.api import run_case
+    from expander_sim.errors import InputError
+    from expander_sim.paths import data_root
+
+    for d in ("geometries", "valves", "validation_data"):
+        shutil.copytree(data_root() / d, tmp_path / d)
+    f = tmp_path / "geometries" / "uniflow.toml"
+    text = f.read_text().replace('heat_model = "woschni"', 'heat_model = "constant"', 1)
+    f.write_text(text)
+    monkeypatch.setenv("EXPSIM_DATA", str(tmp_path))
+    kw = dict(geometry="uniflow", fluid="nitrogen", p_supply=10e5, rpm=300.0, T_wall=400.0)
+    with pytest.raises(InputError, match=r"\[calibration.h_const\]"):
+        run_case(**kw)
+    f.write_text(text.replace("[calibration.h_cond]", "[calibration.h_const]\nvalue = 300.0\nmin = 0.0\nmax = 1000.0\n"
+                              "source = \"test\"\n\n[calibration.h_cond]", 1))
+    r300 = run_case(**kw)
+    f.write_text(text.replace("[calibration.h_cond]", "[calibration.h_const]\nvalue = 600.0\nmin = 0.0\nmax = 1000.0\n"
+                              "source = \"test\"\n\n[calibration.h_cond]", 1))
+    r600 = run_case(**kw)
+    # a wall hotter than the gas heats it, the more so the larger h
+    assert r300.heat_to_wall_J < 0.0 and r600.heat_to_wall_J < r300.heat_to_wall_J

@@ -55,13 +55,16 @@ WALL_PARAMS: dict[str, Parameter] = {
     "h_evap": Parameter(None, 2.0e3, 5.0e4, "W/m2/K", "re-evaporation (film boiling-off) coefficient; default = h_cond"),
     "tau_evap_deg": Parameter(1.0, 0.2, 5.0, "crank deg",
                               "numerical limiter: the last traces of film boil off within ~this angle"),
+    "h_const": Parameter(None, 0.0, 1.0e5, "W/m2/K", "the constant model's coefficient (heat-model constant): "
+                         "no default, a machine file's [calibration.h_const]"),
     "tau_drain_deg": Parameter(360.0, 30.0, 3600.0, "crank deg",
                                "film swept/sheared into the chamber as droplets, leaving with the exhaust "
                                "(measured exhaust x = 0.91-0.98); 0 disables"),
 }
 
 # calibration parameters of a machine file that feed the wall model -> its keyword in pack_wall_params
-HEAT_PARAMS = {"heat_multiplier": "multiplier", "h_cond": "h_cond", "tau_drain_deg": "tau_drain_deg"}
+HEAT_PARAMS = {"heat_multiplier": "multiplier", "h_cond": "h_cond", "tau_drain_deg": "tau_drain_deg",
+               "h_const": "h_const"}
 
 # What each model reads of the machine, and for which machine families it is meant.
 REQUIRES: dict[str, tuple[str, ...]] = {
@@ -143,7 +146,8 @@ def pack_wall_params(model_name: str, fluid, info: MachineInfo, T_wall: float, m
     consts = _constants(name, constants)
     if model == W.MODEL_CONSTANT_H:
         if h_const is None:
-            raise InputError("heat-model constant: h_const", h_const, "a heat transfer coefficient >= 0 W/m2/K")
+            raise InputError("heat-model constant: h_const", "missing", "a heat transfer coefficient >= 0 W/m2/K, "
+                             "the machine file's [calibration.h_const] (value, min, max, source)")
         par[W.P_H0] = check_range("h_const", h_const, 0.0, unit="W/m2/K") * multiplier
     elif model == W.MODEL_WOSCHNI:
         par[W.P_LEN] = info.bore_m
