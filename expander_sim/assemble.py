@@ -179,7 +179,7 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     if calibrated:
         spec = spec.for_inlet(inlet)
     if params:
-        spec = spec.with_params(**params)
+        spec = spec.with_params(lambda k: f"params.{k}", **params)
     op = _operating_point(spec, exhaust_open_deg, exhaust_close_deg, rpm=rpm, p_supply=float(p_supply),
                           p_exhaust=float(p_exhaust), inlet=inlet, open_deg=open_deg, close_deg=close_deg,
                           fluid_name=fl.name, T_supply=float(sup.T), leakage="leakage" in enabled)

@@ -12,6 +12,7 @@ import hashlib
 import math
 import os
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -120,14 +121,16 @@ class MachineSpec:
         """name -> Parameter (value, min, max, unit, source) of every parameter calibration may move."""
         return dict(self.calibration)
 
-    def with_params(self, **values: float) -> "MachineSpec":
-        """A copy with calibration parameters replaced (each checked against its [min, max])."""
+    def with_params(self, _where: Callable[[str], str] | None = None, **values: float) -> "MachineSpec":
+        """A copy with calibration parameters replaced (each checked against its [min, max]); ``_where(name)``
+        names where a value came from in the error (default: the parameter's calibration entry)."""
         new = copy.copy(self)
         new.calibration = dict(self.calibration)
         for k, v in values.items():
             if k not in new.calibration:
                 raise InputError("calibration parameter", k, "one of " + ", ".join(sorted(new.calibration)))
-            new.calibration[k] = new.calibration[k].with_value(v, f"calibration.{k}")
+            field = _where(k) if _where else f"{self.label}: value of calibration.{k}"
+            new.calibration[k] = new.calibration[k].with_value(v, field)
         return new
 
     def valve_calibrated_values(self) -> dict[str, float]:
@@ -151,8 +154,16 @@ class MachineSpec:
 
     def for_inlet(self, inlet: str | None = None) -> "MachineSpec":
         """A copy carrying the calibrated values of this inlet's machine-and-valve pair."""
+        inlet = self._check_inlet(inlet)
         vals = self.calibrated_values(inlet)
-        return self.with_params(**vals) if vals else self
+        own = (self.data.get("calibrated") or {}).get(inlet) or {}
+
+        def where(k: str) -> str:  # a value out of its entry's range: the file and section it was written in
+            if k in own:
+                return f"{self.label}: calibrated.{inlet}.{k}"
+            vname = next((v for v in self.valves if k.startswith(f"{v}_")), None)
+            return f"valves/{vname}.toml: calibrated.{k[len(vname) + 1:]}" if vname else f"calibration.{k}"
+        return self.with_params(where, **vals) if vals else self
 
     def _check_inlet(self, inlet: str | None) -> str:
         if inlet is None:
