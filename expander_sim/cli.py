@@ -211,6 +211,12 @@ _SWEEP_TEXT = ("geometry", "inlet", "fluid", "converged", "convergence_reason")
 _SWEEP_NUMBERS = [c for c in SWEEP_COLUMNS if c not in _SWEEP_TEXT]
 
 
+def _fluid_cell(name: str) -> str:
+    from .fluids import resolve_name
+
+    return resolve_name(name)
+
+
 def _sweep_row_problem(row: dict) -> str | None:
     """What a sweep table's row read back on resume has that `_sweep_row` never writes, or None."""
     for c in _SWEEP_NUMBERS:
@@ -224,16 +230,23 @@ def _sweep_row_problem(row: dict) -> str | None:
                 return f"{c} {v!r} is not a finite number"
     if row.get("converged") not in ("True", "False"):
         return f"converged {row.get('converged')!r} is not True or False"
-    # the point's inputs as its cells show them and as its key holds them: a speed or pressure edited by hand
-    # would keep another point's numbers under its name, and that point would never run
+    # the point's inputs as its cells show them and as its key holds them: a cell edited by hand would keep another
+    # point's numbers under its name, and that point would never run. Compared as the sweep writes the cell
+    # (_cell: 6 significant digits), so a row it wrote is never refused
     inputs = dict(part.split("=", 1) for part in (row.get("case_key") or "").split(";") if "=" in part)
-    for col, key, scale in (("rpm", "rpm", 1.0), ("p_supply_bar", "p_supply", 1e5)):
-        try:
-            shown, keyed = float(row.get(col) or "nan") * scale, float(inputs.get(key, "nan"))
-        except ValueError:
+    for col, key, to_cell in (("rpm", "rpm", lambda v: _cell(float(v))),
+                              ("p_supply_bar", "p_supply", lambda v: _cell(float(v) / 1e5)),
+                              ("p_exhaust_bar", "p_exhaust", lambda v: _cell(float(v) / 1e5)),
+                              ("T_supply_K", "T_supply", lambda v: _cell(float(v))),
+                              ("inlet", "inlet", str.lower), ("fluid", "fluid", _fluid_cell)):
+        if key not in inputs or not row.get(col):
             continue
-        if math.isfinite(keyed) and not math.isclose(shown, keyed, rel_tol=1e-6):
-            return f"{col} {row.get(col)} is not the point of its case_key ({key}={inputs[key]})"
+        try:
+            want = to_cell(inputs[key])
+        except (ValueError, InputError):
+            continue  # a key this version cannot read is no evidence against the row
+        if (row[col].lower() if col == "inlet" else row[col]) != want:
+            return f"{col} {row[col]} is not the point of its case_key ({key}={inputs[key]})"
     return None
 
 

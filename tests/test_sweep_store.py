@@ -225,3 +225,30 @@ def test_a_row_whose_speed_or_pressure_was_edited_is_refused(tmp_path):
         path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n{row},{key}\n")
         with pytest.raises(InputError, match=f"line 2: {col} is not the point of its case_key"):
             SweepStore(path, cols, _sweep_row_problem)
+    # the cells as the sweep writes them (6 significant digits): 150 psi is 10.3421 bar, its own row kept
+    key150 = "fluid=nitrogen;geometry=uniflow;p_supply=1034213.5939752541;rpm=123.4567"
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n10.3421,123.457,0.4,True,{key150}\n")
+    SweepStore(path, cols, _sweep_row_problem).close()
+    # the fluid and the inlet too (the fluid as its CoolProp name)
+    cols2 = ["inlet", "fluid", "rpm", "converged"]
+    key2 = "fluid=steam;geometry=uniflow;inlet=solenoid;rpm=300.0"
+    path.write_text(f"{','.join(cols2)},{KEY_COLUMN}\nsolenoid,Water,300,True,{key2}\n")
+    SweepStore(path, cols2, _sweep_row_problem).close()
+    for row, col in (("injector,Water,300,True", "inlet injector"), ("solenoid,Nitrogen,300,True", "fluid Nitrogen")):
+        path.write_text(f"{','.join(cols2)},{KEY_COLUMN}\n{row},{key2}\n")
+        with pytest.raises(InputError, match=f"line 2: {col} is not the point of its case_key"):
+            SweepStore(path, cols2, _sweep_row_problem)
+
+
+def test_a_sweep_at_an_odd_pressure_and_speed_resumes(tmp_path, capsys):
+    """A table written at 150 psi and 123.4567 rpm (cells rounded to 6 digits) was refused on resume by the check
+    of edited rows (an outside review): the rerun finishes it."""
+    from expander_sim.cli import main
+
+    out = tmp_path / "s.csv"
+    argv = ["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--p", "150psi", "--rpm", "123.4567",
+            "--out", str(out), "--jobs", "1", "--quiet"]
+    assert main(argv) == 0
+    first = out.read_text()
+    assert main(argv) == 0, capsys.readouterr().err
+    assert out.read_text() == first
