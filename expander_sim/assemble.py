@@ -179,7 +179,7 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     if calibrated:
         spec = spec.for_inlet(inlet)
     if params:
-        spec = spec.with_params(lambda k: f"params.{k}", **params)
+        spec = spec.with_params(where_of=lambda k: f"params.{k}", **params)
     op = _operating_point(spec, exhaust_open_deg, exhaust_close_deg, rpm=rpm, p_supply=float(p_supply),
                           p_exhaust=float(p_exhaust), inlet=inlet, open_deg=open_deg, close_deg=close_deg,
                           fluid_name=fl.name, T_supply=float(sup.T), leakage="leakage" in enabled)
@@ -240,7 +240,7 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
             raise InputError("wall", wall, f"a machine file with a [wall_balance] section (its outer surface: "
                              f"{', '.join(WALL_BALANCE_KEYS)}); {spec.label} has none: impose the wall with T_wall")
         rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
-        wall_note = (f"the wall is at the default {T_w:.4g} K ({rule}): {spec.label} has no [wall_balance] to solve "
+        wall_note = (f"the wall is at the default {T_w:.2f} K ({rule}): {spec.label} has no [wall_balance] to solve "
                      "its heat balance with (--T-wall imposes another)")
     return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=isentropic_exhaust_enthalpy(fl, sup, p_exhaust),
                 mach=mach, supply_paths=supply_paths, exhaust_paths=exhaust_paths, labels=labels, y0=y0,

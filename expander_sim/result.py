@@ -157,6 +157,22 @@ def exhaust_temperature(fl, p: float, h: float, phase: str) -> float | None:
         return None
 
 
+def _no_exhaust_temperature(fl, p: float, h: float, m_out: float) -> str:
+    """Why the exhaust at p [Pa] with mean enthalpy h [J/kg] has no temperature: above the table's top (a net
+    flow tiny against the flows out and back, whose mean enthalpy means no state), or below its coldest gas."""
+    T_max = float(fl.limits["T_max"])
+    try:
+        above = h > fl.h_pT(p, T_max)
+    except InputError:
+        above = True
+    if above:
+        return (f"the net exhaust flow's mean enthalpy ({h / 1e3:.4g} kJ/kg) lies above the fluid table's top at "
+                f"{p / 1e5:.4g} bar ({T_max:.4g} K): the net flow ({m_out:.3g} kg per cycle) is too small against the "
+                "flows out and back for a mean exhaust state (its mean enthalpy is kept: no exhaust temperature)")
+    return (f"the net exhaust flow's mean enthalpy ({h / 1e3:.4g} kJ/kg) lies below the table's coldest gas at "
+            f"{p / 1e5:.4g} bar: no exhaust temperature (its mean enthalpy is kept)")
+
+
 def loss_figures(res: CycleResult, case: Case) -> dict:
     """``condensate_kg``: the largest wall film of each chamber during the converged cycle, summed [kg];
     ``leakage_kg``: sum over the leakage paths of |net mass through the path| per cycle [kg];
@@ -203,10 +219,7 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
     T_out = (exhaust_temperature(case.fluid, op.p_exhaust, h_out, ex_phase)
              if h_out is not None and ex_phase != "none" else None)
     if T_out is None and h_out is not None and ex_phase in ("superheated", "single-phase"):
-        note = (f"the net exhaust flow's mean enthalpy ({h_out / 1e3:.4g} kJ/kg) lies beyond the fluid table's "
-                f"temperatures at {op.p_exhaust / 1e5:.4g} bar (up to {case.fluid.limits['T_max']:.4g} K): the net flow "
-                f"({res.m_out_kg:.3g} kg per cycle) is too small against the flows out and back for a mean exhaust "
-                "state (its mean enthalpy is kept: no exhaust temperature)")
+        note = _no_exhaust_temperature(case.fluid, op.p_exhaust, h_out, res.m_out_kg)
     dh_s = case.dh_s
     disp = float(sm.displacement_m3)
     return Result(

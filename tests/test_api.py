@@ -215,7 +215,7 @@ def test_exhaust_beyond_the_table_says_why_it_has_no_temperature():
     table (~5000 K): no exhaust temperature, and a note that says so (it was None with no note)."""
     r = run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=1.05e5, rpm=600.0)
     assert r.converged and r.T_exhaust_K is None and r.h_exhaust_J_kg > 3e6
-    assert "beyond the fluid table's temperatures" in r.exhaust_note and "\n" not in r.exhaust_note
+    assert "lies above the fluid table's top" in r.exhaust_note and "\n" not in r.exhaust_note
 
 
 def test_a_supply_at_the_tables_top_says_what_to_change():
@@ -235,7 +235,7 @@ def test_a_wall_neither_solved_nor_imposed_says_so():
     from expander_sim.errors import InputError
 
     r = run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=600.0)
-    assert r.wall_note is not None and "no [wall_balance]" in r.wall_note and f"{r.T_wall_K:.4g} K" in r.wall_note
+    assert r.wall_note is not None and "no [wall_balance]" in r.wall_note and f"{r.T_wall_K:.2f} K" in r.wall_note
     assert run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=600.0, T_wall=310.0).wall_note is None
     assert run_case(geometry="uniflow", fluid="nitrogen", p_supply=10e5, rpm=300.0).wall_note is None  # solved
     with pytest.raises(InputError, match="wall: 'balance'.*\\[wall_balance\\] section"):

@@ -56,7 +56,7 @@ UNIFLOW_STEAM_300 = "uniflow,solenoid,steam,10,300,0.5376,"
     ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10bar,300,0.5376,", "torque.csv line 3: p_supply_bar",
      ["10bar"]),
     ("torque.csv", UNIFLOW_STEAM_300, "uniflw,solenoid,steam,10,300,0.5376,", "torque.csv line 3: machine",
-     ["uniflw", "uniflow, counterflow, wankel"]),
+     ["uniflw", "counterflow, pdsim_piston, uniflow, wankel"]),
     ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,Steam,10,300,0.5376,", "torque.csv line 3: fluid", ["Steam"]),
     ("torque.csv", UNIFLOW_STEAM_300, "uniflow,solenoid,steam,10,-300,0.5376,", "torque.csv line 3: rpm",
      ["-300", "integer"]),
@@ -70,9 +70,16 @@ UNIFLOW_STEAM_300 = "uniflow,solenoid,steam,10,300,0.5376,"
     ("operating_conditions.csv", "uniflow,solenoid,nitrogen,10,,,303,", "uniflow,solenoid,nitrogen,10,,,303K,",
      "operating_conditions.csv line 3: T_supply_K", ["303K"]),
     ("operating_conditions.csv", "uniflow,solenoid,steam,10,8,12,", "uniflow,solenoid,steam,10,12,8,",
-     "operating_conditions.csv line 2: p_supply_min_bar", ["p_supply_max_bar"]),
+     "operating_conditions.csv line 2: p_supply_min_bar", ["low end"]),
+    ("operating_conditions.csv", "uniflow,solenoid,steam,10,8,12,", "uniflow,solenoid,steam,10,8,9,",
+     "operating_conditions.csv line 2: p_supply_max_bar", ["high end"]),
+    ("operating_conditions.csv", ",303,283,313,imposed", ",,283,313,imposed",
+     "operating_conditions.csv line 3: T_wall_K", ["wall = fixed"]),
+    ("mass_flow.csv", "uniflow,solenoid,steam,10,300,0.000435,", "uniflow,solenoid,steam,10,300,0.435,",
+     "mass_flow.csv line 2: mass_flow_kg_s", ["0.435 g/s"]),
     ("known_misses.csv", ",500,-6.10,", ",500,abc,", "known_misses.csv line 6: error_pct", ["abc"]),
     ("sqa_line.toml", "UA_W_K = 0.709535", "UA_W_K = nan", "sqa_line.toml: calibrated.UA_W_K", ["nan"]),
+    ("sqa_line.toml", "min = 0.1", "min = 5.0", "sqa_line.toml: calibration.UA_W_K.min", ["low end"]),
     ("sqa_line.toml", "UA_W_K = 0.709535", "UA_WK = 0.7", "sqa_line.toml: calibrated.UA_WK", ["UA_W_K"]),
     ("uncertainty.toml", "z = 1.959964", "z = -1.96", "uncertainty.toml: confidence.z", ["1.959964"]),
     ("uncertainty.toml", "[parameters]", "[parameter]", "uncertainty.toml: parameter", ["unknown"]),
@@ -103,6 +110,22 @@ def test_a_byte_order_mark_and_a_non_utf8_byte(tmp_path, monkeypatch):
 
 def test_the_shipped_files_pass(monkeypatch):
     _load_all(monkeypatch, SRC)
+
+
+def test_rows_of_other_machines_and_fluids_and_indented_comments_load(tmp_path, monkeypatch):
+    """A user's measurements of another machine of the data root or another fluid expsim knows are rows like the
+    thesis's, and an indented comment is a comment (an outside review: the first schema refused the first two and
+    read the last as a row)."""
+    from expander_sim.validation import data
+
+    d = _edit(tmp_path, "torque.csv", UNIFLOW_STEAM_300, "  # an indented comment\n" + UNIFLOW_STEAM_300)
+    f = d / "torque.csv"
+    f.write_text(f.read_text() + "pdsim_piston,port,nitrogen,5,3600,0.29,,,,,measured,a user's run,\n"
+                 "uniflow,solenoid,r245fa,10,300,0.31,,,,,measured,a user's run,\n")
+    _load_all(monkeypatch, d)
+    rows = data.read_csv("torque")
+    assert {r["machine"] for r in rows} >= {"pdsim_piston"} and {r["fluid"] for r in rows} >= {"r245fa"}
+    assert not any(str(r["machine"]).startswith("#") for r in rows)
 
 
 # ---------------------------------------------------------------------------------- valve timing tables

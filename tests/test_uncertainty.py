@@ -101,9 +101,29 @@ def test_supply_pressure_distributions_from_the_settings():
     assert intervals.pressure_range(steam, settings) == (8.0, 12.0, "triangular")
     lo, hi, dist = intervals.pressure_range(n2, settings)
     assert (lo, hi, dist) == (pytest.approx(9.5), pytest.approx(10.5), "uniform")
-    bad = {**settings, "supply_pressure": {**settings["supply_pressure"], "distribution": "gaussian"}}
-    with pytest.raises(InputError, match="supply_pressure.distribution.*gaussian.*one of uniform, triangular"):
-        intervals.pressure_range(steam, bad)
+
+
+
+def test_the_settings_file_is_checked_at_load(tmp_path, monkeypatch):
+    """A distribution's name (or a typo of its key) and an unknown key in a known section were passed over by
+    load_settings, the first failing only later, inside the intervals (an outside review)."""
+    import shutil
+
+    from expander_sim.errors import InputError
+    from expander_sim.paths import data_root
+
+    d = tmp_path / "vd"
+    shutil.copytree(data_root() / "validation_data", d)
+    monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(d))
+    f = d / "uncertainty.toml"
+    text = f.read_text()
+    for old, new, field in (('distribution = "triangular"', 'distribution = "gaussian"', "supply_pressure.distribution"),
+                            ('distribution = "triangular"', 'distributon = "triangular"', "supply_pressure.distributon"),
+                            ("bound_warning_fraction =", "bound_warning_fracton =", "parameters.bound_warning_fracton")):
+        f.write_text(text.replace(old, new, 1))
+        with pytest.raises(InputError) as ei:
+            uncertainty.load_settings()
+        assert ei.value.field == f"uncertainty.toml: {field}", str(ei.value)
 
 
 def test_interval_adds_independent_variances():

@@ -121,15 +121,15 @@ class MachineSpec:
         """name -> Parameter (value, min, max, unit, source) of every parameter calibration may move."""
         return dict(self.calibration)
 
-    def with_params(self, _where: Callable[[str], str] | None = None, **values: float) -> "MachineSpec":
-        """A copy with calibration parameters replaced (each checked against its [min, max]); ``_where(name)``
+    def with_params(self, *, where_of: Callable[[str], str] | None = None, **values: float) -> "MachineSpec":
+        """A copy with calibration parameters replaced (each checked against its [min, max]); ``where_of(name)``
         names where a value came from in the error (default: the parameter's calibration entry)."""
         new = copy.copy(self)
         new.calibration = dict(self.calibration)
         for k, v in values.items():
             if k not in new.calibration:
                 raise InputError("calibration parameter", k, "one of " + ", ".join(sorted(new.calibration)))
-            field = _where(k) if _where else f"{self.label}: value of calibration.{k}"
+            field = where_of(k) if where_of else f"{self.label}: value of calibration.{k}"
             new.calibration[k] = new.calibration[k].with_value(v, field)
         return new
 
@@ -162,8 +162,9 @@ class MachineSpec:
             if k in own:
                 return f"{self.label}: calibrated.{inlet}.{k}"
             vname = next((v for v in self.valves if k.startswith(f"{v}_")), None)
-            return f"valves/{vname}.toml: calibrated.{k[len(vname) + 1:]}" if vname else f"calibration.{k}"
-        return self.with_params(where, **vals) if vals else self
+            return (f"valves/{vname}.toml: calibrated.{k[len(vname) + 1:]}" if vname
+                    else f"{self.label}: value of calibration.{k}")
+        return self.with_params(where_of=where, **vals) if vals else self
 
     def _check_inlet(self, inlet: str | None) -> str:
         if inlet is None:

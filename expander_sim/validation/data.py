@@ -12,8 +12,6 @@ The data directory is ``$EXPSIM_VALIDATION_DATA`` if set, else ``<repo>/validati
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 import os
 from pathlib import Path
@@ -22,6 +20,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from ..errors import InputError
+from ..csv_text import numbered_rows
 from ..paths import data_root
 from .table_schema import FLUIDS, INLETS, MACHINES, check_rows  # noqa: F401 - the tables' names, here as before
 
@@ -118,23 +117,17 @@ def read_csv(name: str) -> list[dict]:
 
 
 def _parse_csv(name: str, raw: bytes) -> list[dict]:
-    """Typed rows of a table's bytes, checked against its schema (table_schema.py) where it has one."""
+    """Typed rows of a table's bytes (csv_text's rules), checked against its schema (table_schema.py) where it
+    has one."""
     label = FILES.get(name, Path(name).name)
-    try:
-        text = raw.decode("utf-8-sig")  # a byte-order mark (some Windows editors write one) is not data
-    except UnicodeDecodeError as exc:
-        raise InputError(f"validation data file {label}", f"byte {exc.start}", "UTF-8 text") from None
-    with io.StringIO(text, newline="") as fh:
-        numbered = [(i, ln) for i, ln in enumerate(fh, 1) if not ln.startswith("#") and ln.strip()]
-    reader = csv.DictReader([ln for _, ln in numbered])
+    header, numbered = numbered_rows(raw, f"validation data file {label}")
     rows, lines = [], []
-    for raw_row in reader:
-        line = numbered[reader.line_num - 1][0] if reader.line_num - 1 < len(numbered) else reader.line_num
+    for line, raw_row in numbered:
         if None in raw_row:
             raise InputError(f"{label} line {line}", raw_row[None], "no more cells than header columns")
         rows.append({k: _convert(k, v if v is not None else "") for k, v in raw_row.items()})
         lines.append(line)
-    check_rows(name, label, rows, lines, list(reader.fieldnames or []))
+    check_rows(name, label, rows, lines, header)
     return rows
 
 

@@ -17,8 +17,6 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import InputError
-
 from . import data, joint, uncertainty
 from .calibrate import calibrated_targets, condition_key, fit_plan, fit_points, residual_scale
 from .compare import simulate_tasks
@@ -56,21 +54,13 @@ def fitted_parameters(spec, inlet: str) -> list[dict]:
 def pressure_range(row: dict, settings: dict) -> tuple[float, float, str]:
     """The supply pressure's range [bar] and its distribution over it (uncertainty.INPUT_DISTRIBUTIONS): the
     series' drift (operating_conditions.csv; ``distribution`` in uncertainty.toml) or, without one, the reading
-    -+ the source-pressure sensor's accuracy (``sensor_distribution``)."""
+    -+ the source-pressure sensor's accuracy (``sensor_distribution``); the settings as load_settings checked them."""
     oc = data.operating_conditions(row["machine"], row["inlet"], row["fluid"], row["p_supply_bar"])
     sp = settings["supply_pressure"]
     if oc.get("p_supply_min_bar") is not None and oc.get("p_supply_max_bar") is not None:
-        return float(oc["p_supply_min_bar"]), float(oc["p_supply_max_bar"]), _distribution(sp, "distribution")
+        return float(oc["p_supply_min_bar"]), float(oc["p_supply_max_bar"]), sp["distribution"]
     d = sp["sensor_full_scale_bar"]["value"] * sp["sensor_accuracy_fraction_of_full_scale"]["value"]
-    return row["p_supply_bar"] - d, row["p_supply_bar"] + d, _distribution(sp, "sensor_distribution")
-
-
-def _distribution(sp: dict, key: str) -> str:
-    v = sp.get(key)
-    if v not in uncertainty.INPUT_DISTRIBUTIONS:
-        raise InputError(f"uncertainty.toml: supply_pressure.{key}", v,
-                         "one of " + ", ".join(uncertainty.INPUT_DISTRIBUTIONS))
-    return v
+    return row["p_supply_bar"] - d, row["p_supply_bar"] + d, sp["sensor_distribution"]
 
 
 @dataclass

@@ -47,7 +47,9 @@ def _file(path: str) -> dict:
     if not isinstance(c, dict):
         raise InputError(f"{FILE}: calibration.UA_W_K", "missing", "a table with value, min, max and source")
     lo = check_range(f"{FILE}: calibration.UA_W_K.min", c.get("min"), 0.0, 10.0, lo_open=True, unit="W/K")
-    hi = check_range(f"{FILE}: calibration.UA_W_K.max", c.get("max"), lo, 10.0, unit="W/K")
+    hi = check_range(f"{FILE}: calibration.UA_W_K.max", c.get("max"), 0.0, 10.0, lo_open=True, unit="W/K")
+    if lo > hi:
+        raise InputError(f"{FILE}: calibration.UA_W_K.min", lo, f"a range's low end <= its max ({hi:g} W/K)")
     check_range(f"{FILE}: calibration.UA_W_K.value", c.get("value"), lo, hi, unit="W/K")
     cal = d.get("calibrated") or {}
     for key in cal:

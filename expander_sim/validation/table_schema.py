@@ -23,23 +23,50 @@ FLUIDS = ("steam", "nitrogen", "air")
 P_BAR = (0.0, 100.0)        # the rig's source-pressure sensor range, Table 3-1 [bar]
 
 
+def _machines() -> tuple[str, ...]:
+    """The machines a table may name: the data root's (a user's own machine file in geometries/ too)."""
+    from ..machine import builtin_machines
+
+    return tuple(builtin_machines())
+
+
+def _known_fluid(name: str) -> bool:
+    """A fluid as the tables spell it: lower case (their filters compare the text), a name or alias expsim knows."""
+    from ..fluids import resolve_name
+
+    if name != name.lower():
+        return False
+    try:
+        resolve_name(name)
+    except InputError:
+        return False
+    return True
+
+
 @dataclass(frozen=True)
 class Col:
-    """One column: ``kind`` "enum" (one of ``values``), "number" (finite, in [lo, hi], ``lo_open``: lo
-    excluded), "int" (an integral number in [lo, hi]) or "text"; ``required``: the cell may not be empty."""
+    """One column: ``kind`` "enum" (one of ``values``, or of what ``values_of()`` gives where the list is the
+    data root's), "fluid" (:func:`_known_fluid`), "number" (finite, in [lo, hi], ``lo_open``: lo excluded), "int"
+    (an integral number in [lo, hi]) or "text"; ``required``: the cell may not be empty."""
 
     kind: str
     values: tuple = ()
+    values_of: Callable[[], tuple] | None = None
     lo: float = -math.inf
     hi: float = math.inf
     lo_open: bool = False
     required: bool = False
 
+    def choices(self) -> tuple:
+        return self.values_of() if self.values_of is not None else self.values
+
     def allowed(self) -> str:
         if self.kind == "enum":
-            return "one of " + ", ".join(self.values)
+            return "one of " + ", ".join(self.choices())
         if self.kind == "text":
             return "text"
+        if self.kind == "fluid":
+            return "a fluid expsim knows, in lower case (" + ", ".join(FLUIDS) + ", r245fa, ...)"
         what = "an integer" if self.kind == "int" else "a finite number"
         if math.isfinite(self.lo) and math.isfinite(self.hi):
             what += f" in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}]"
@@ -50,8 +77,9 @@ class Col:
 
 def _id(required: bool = True) -> dict[str, Col]:
     """The columns that name a test series and a speed."""
-    return {"machine": Col("enum", MACHINES, required=required), "inlet": Col("enum", INLETS, required=required),
-            "fluid": Col("enum", FLUIDS, required=required),
+    return {"machine": Col("enum", values_of=_machines, required=required),
+            "inlet": Col("enum", INLETS, required=required),
+            "fluid": Col("fluid", required=required),
             "p_supply_bar": Col("number", lo=P_BAR[0], hi=P_BAR[1], lo_open=True, required=required),
             "rpm": Col("int", lo=RPM[0], hi=RPM[1], required=required)}
 
@@ -60,15 +88,18 @@ def _number(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, 
     return Col("number", lo=lo, hi=hi, lo_open=lo_open, required=required)
 
 
+Problem = tuple[str, object, str] | None  # (column, value, allowed) of a row's rule, or None
+
+
 @dataclass(frozen=True)
 class Table:
     columns: dict[str, Col]       # every one in the header (its cells may be empty where not required)
     key: tuple[str, ...]          # the columns that name one row: no two rows alike
-    rules: tuple[Callable[[dict], tuple[str, object, str] | None], ...] = ()  # (column, value, allowed) or None
+    rules: tuple[Callable[[dict], Problem], ...] = ()  # each a row's (column, value, allowed) or None
     min_rows: int = 0
 
 
-def _measured_torque(r: dict):
+def _measured_torque(r: dict) -> Problem:
     t = r.get("torque_measured_Nm")
     if r.get("status") == "measured" and (t is None or t == 0.0):
         # every error is relative to it: (sim - measured) / |measured|
@@ -76,19 +107,41 @@ def _measured_torque(r: dict):
     return None
 
 
-def _pressure_range(r: dict):
+def _pressure_range(r: dict) -> Problem:
     lo, hi, p = r.get("p_supply_min_bar"), r.get("p_supply_max_bar"), r.get("p_supply_bar")
     if (lo is None) != (hi is None):
         return ("p_supply_max_bar" if hi is None else "p_supply_min_bar"), None, "both ends of the drift, or neither"
-    if lo is not None and not lo <= p <= hi:
-        return "p_supply_min_bar", lo, f"a range p_supply_min_bar <= p_supply_bar ({p:g}) <= p_supply_max_bar ({hi:g})"
+    if lo is not None and not lo <= p:
+        return "p_supply_min_bar", lo, f"a drift's low end <= p_supply_bar ({p:g})"
+    if hi is not None and not p <= hi:
+        return "p_supply_max_bar", hi, f"a drift's high end >= p_supply_bar ({p:g})"
     return None
 
 
-def _back_pressure(r: dict):
+def _back_pressure(r: dict) -> Problem:
     pb, p = r.get("p_back_bar"), r.get("p_supply_bar")
     if pb is not None and p is not None and not pb < p:
         return "p_back_bar", pb, f"a back pressure below the supply's {p:g} bar"
+    return None
+
+
+def _fixed_wall(r: dict) -> Problem:
+    # a fixed wall is imposed at T_wall_K: without it the series would run a solved wall, silently
+    if r.get("wall") == "fixed" and r.get("T_wall_K") is None:
+        return "T_wall_K", None, "the wall temperature [K] of a series with wall = fixed"
+    return None
+
+
+def _mass_flow_units(r: dict) -> Problem:
+    # the kg/s column against the thesis's own printed value and unit: a g/s figure typed into it is in (0, 1] too
+    v, orig, unit = r.get("mass_flow_kg_s"), r.get("value_orig"), r.get("unit_orig")
+    factor = {"g/s": 1e-3, "kg/s": 1.0}.get(unit)
+    try:
+        printed = float(orig) * factor if factor is not None and orig is not None else None
+    except (TypeError, ValueError):
+        return "value_orig", orig, "the number as the thesis prints it"
+    if printed is not None and v is not None and not math.isclose(v, printed, rel_tol=1e-3):
+        return "mass_flow_kg_s", v, f"the printed value in kg/s ({orig} {unit} = {printed:.6g} kg/s)"
     return None
 
 
@@ -100,7 +153,7 @@ TABLES: dict[str, Table] = {
     "mass_flow": Table(
         {**_id(), "mass_flow_kg_s": _number(0.0, 1.0, lo_open=True, required=True),
          "flag": Col("enum", ("m", "c"), required=True)},
-        key=("machine", "inlet", "fluid", "p_supply_bar", "rpm", "flag")),
+        key=("machine", "inlet", "fluid", "p_supply_bar", "rpm", "flag"), rules=(_mass_flow_units,)),
     "dryness": Table(
         {**_id(), "x_exhaust": _number(0.0, 1.0, lo_open=True, required=True),
          "mass_flow_g_s": _number(0.0, 1000.0, lo_open=True)},
@@ -112,7 +165,7 @@ TABLES: dict[str, Table] = {
          "p_back_bar": _number(0.0, P_BAR[1], lo_open=True, required=True),
          "T_wall_K": _number(200.0, 600.0), "wall": Col("enum", ("balance", "fixed"), required=True),
          "T_ambient_K": _number(200.0, 350.0)},
-        key=("machine", "inlet", "fluid", "p_supply_bar"), rules=(_pressure_range, _back_pressure)),
+        key=("machine", "inlet", "fluid", "p_supply_bar"), rules=(_pressure_range, _back_pressure, _fixed_wall)),
     "known_misses": Table(
         {"quantity": Col("enum", ("torque", "mass_flow", "exhaust_quality"), required=True), **_id(),
          "error_pct": _number()},
@@ -152,9 +205,11 @@ def _bad(col: Col, v) -> bool:
     if v is None:
         return col.required
     if col.kind == "enum":
-        return v not in col.values
+        return v not in col.choices()
     if col.kind == "text":
         return not isinstance(v, str)
+    if col.kind == "fluid":
+        return not (isinstance(v, str) and _known_fluid(v))
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         return True
     if col.kind == "int" and v != int(v):

@@ -29,6 +29,14 @@ _SETTINGS = {
 }
 
 
+#: the keys of each section of uncertainty.toml
+_KEYS = {"confidence": ("value", "z", "source"),
+         "supply_pressure": ("drift_source", "distribution", "sensor_full_scale_bar", "sensor_distribution",
+                             "sensor_accuracy_fraction_of_full_scale"),
+         "gauge_reading": ("p_atm_bar",),
+         "parameters": ("fd_step_fraction_of_range", "bound_warning_fraction")}
+
+
 def load_settings() -> dict:
     """``validation_data/uncertainty.toml`` (the numbers and their sources), checked: a missing or
     out-of-range number, an unknown section or a z that is not its confidence's is one line naming it."""
@@ -38,10 +46,17 @@ def load_settings() -> dict:
             d = tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError("uncertainty.toml", str(path), f"a readable TOML file ({str(exc).splitlines()[0]})") from None
-    known = {"confidence"} | {sec for sec, _ in _SETTINGS}
     for sec in d:
-        if sec not in known:
-            raise InputError(f"uncertainty.toml: {sec}", "an unknown key", "one of " + ", ".join(sorted(known)))
+        if sec not in _KEYS:
+            raise InputError(f"uncertainty.toml: {sec}", "an unknown key", "one of " + ", ".join(sorted(_KEYS)))
+        for key in d[sec] if isinstance(d[sec], dict) else ():
+            if key not in _KEYS[sec]:
+                raise InputError(f"uncertainty.toml: {sec}.{key}", "an unknown key", "one of " + ", ".join(_KEYS[sec]))
+    for key in ("distribution", "sensor_distribution"):
+        v = (d.get("supply_pressure") or {}).get(key)
+        if v not in INPUT_DISTRIBUTIONS:
+            raise InputError(f"uncertainty.toml: supply_pressure.{key}", "missing" if v is None else v,
+                             "one of " + ", ".join(INPUT_DISTRIBUTIONS))
     for (sec, key), (lo, hi, lo_open) in _SETTINGS.items():
         check_range(f"uncertainty.toml: {sec}.{key}.value", _entry(d, sec, key, "value"), lo, hi, lo_open=lo_open)
     conf = d.get("confidence")

@@ -8,13 +8,13 @@ fluid and nominal supply pressure. Lookup rules (documented in the returned ``so
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..csv_text import numbered_rows
 from ..errors import InputError
 
 STEAM_NAMES = {"water", "steam", "h2o"}
@@ -41,19 +41,16 @@ class TimingTable:
         if not path.is_file():
             raise InputError("timing_table", str(path), "an existing CSV file in valves/timings/")
         try:
-            with open(path, newline="", encoding="utf-8-sig") as f:  # a byte-order mark is not data
-                numbered = [(i, ln) for i, ln in enumerate(f, 1) if ln.strip() and not ln.lstrip().startswith("#")]
-        except UnicodeDecodeError as exc:
-            raise InputError(f"timing table {path.name}", f"byte {exc.start}", "UTF-8 text") from None
-        reader = csv.DictReader([ln for _, ln in numbered], skipinitialspace=True)  # "a, b" as "a,b"
-        header = list(reader.fieldnames or [])
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise InputError("timing_table", str(path), f"a readable CSV file ({exc.strerror})") from None
+        header, numbered = numbered_rows(raw, f"timing table {path.name}")
         lacking = [c for c in COLUMNS if c not in header]
-        if lacking and numbered:
-            raise InputError(f"{path.name} line {numbered[0][0]}: header", ",".join(header),
+        if lacking and header:
+            raise InputError(f"{path.name}: header", ",".join(header),
                              "the columns " + ",".join(COLUMNS) + ",source (lacking " + ", ".join(lacking) + ")")
         rows, seen = [], {}
-        for r in reader:
-            line = numbered[min(reader.line_num, len(numbered)) - 1][0]
+        for line, r in numbered:
             where = f"{path.name} line {line}"
             if any(r.get(c) is None for c in COLUMNS) or None in r:  # a short row, or cells beyond the header's
                 cells = [v or "" for k, v in r.items() if k is not None] + list(r.get(None) or [])
