@@ -98,3 +98,21 @@ def piston_machine(fl, *, n: int = 1440, p_sup: float = 501325.0, p_ex: float = 
     y0 = np.array([f(ex["rho"]) * V[0], f(ex["rho"]) * V[0] * f(ex["u"]), 0.0])
     dh = f(sup["h"]) - f(fl.h_ps(p_ex, f(sup["s"])))
     return mach, y0, f(sup["rho"]), f(sup["h"]), dh
+
+
+def data_root_copy(tmp_path, monkeypatch, edits: dict | None = None):
+    """A copy of the data root (machines, valves, measured tables) under ``tmp_path``, made the run's data root
+    (EXPSIM_DATA), with ``edits``: {relative path: (old text, new text)} applied once each. Returns its path."""
+    import shutil
+
+    from expander_sim.paths import data_root
+
+    for d in ("geometries", "valves", "validation_data"):
+        shutil.copytree(data_root() / d, tmp_path / d)
+    for rel, (old, new) in (edits or {}).items():
+        f = tmp_path / rel
+        text = f.read_text(encoding="utf-8")
+        assert old in text, (rel, old)
+        f.write_text(text.replace(old, new, 1), encoding="utf-8")
+    monkeypatch.setenv("EXPSIM_DATA", str(tmp_path))
+    return tmp_path

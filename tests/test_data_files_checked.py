@@ -33,7 +33,7 @@ def _load_all(monkeypatch, d: Path) -> None:
     monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(d))
     sqa_line.reset_cache()
     try:
-        for k in ("torque", "mass_flow", "dryness", "operating_conditions", "known_misses"):
+        for k in ("torque", "mass_flow", "dryness", "operating_conditions", "known_misses", "other_measurements"):
             data.read_csv(k)
         uncertainty.load_settings()
         sqa_line.calibrated_ua()
@@ -78,6 +78,10 @@ UNIFLOW_STEAM_300 = "uniflow,solenoid,steam,10,300,0.5376,"
     ("mass_flow.csv", "uniflow,solenoid,steam,10,300,0.000435,", "uniflow,solenoid,steam,10,300,0.435,",
      "mass_flow.csv line 2: mass_flow_kg_s", ["0.435 g/s"]),
     ("known_misses.csv", ",500,-6.10,", ",500,abc,", "known_misses.csv line 6: error_pct", ["abc"]),
+    ("other_measurements.csv", "friction_torque_mean,uniflow,,,,,-0.3,", "friction_torque_mean,uniflow,,,,,nan,",
+     "other_measurements.csv line 4: value", ["nan", "friction_torque_mean"]),
+    ("other_measurements.csv", "friction_torque_mean,uniflow,,,,,-0.3,", "friction_torque_mean,uniflow,,,,,-0.3Nm,",
+     "other_measurements.csv line 4: value", ["-0.3Nm"]),
     ("sqa_line.toml", "UA_W_K = 0.709535", "UA_W_K = nan", "sqa_line.toml: calibrated.UA_W_K", ["nan"]),
     ("sqa_line.toml", "min = 0.1", "min = 5.0", "sqa_line.toml: calibration.UA_W_K.min", ["low end"]),
     ("sqa_line.toml", "UA_W_K = 0.709535", "UA_WK = 0.7", "sqa_line.toml: calibrated.UA_WK", ["UA_W_K"]),

@@ -55,20 +55,21 @@ def test_unknown_target_names_the_choices():
 def test_a_fit_series_without_measured_torques_is_named(tmp_path, monkeypatch):
     """calibrate.<inlet>.fit = ["nitrogen:99", "stem:10"] ended in one line that the pair had no series to fit,
     naming neither the key nor the entry (an outside probe): the first such entry is named, with those there are."""
-    import shutil
+    from factories import data_root_copy
 
     from expander_sim.errors import InputError
-    from expander_sim.paths import data_root
     from expander_sim.validation.calibrate import calibrate
 
-    for d in ("geometries", "valves", "validation_data"):
-        shutil.copytree(data_root() / d, tmp_path / d)
-    f = tmp_path / "geometries" / "uniflow.toml"
-    text = f.read_text()
-    i = text.index("fit = ", text.index("[calibrate.solenoid]"))
-    f.write_text(text[:i] + 'fit = ["stem:10", "nitrogen:10"]' + text[text.index("\n", i):])
-    monkeypatch.setenv("EXPSIM_DATA", str(tmp_path))
+    fit = 'fit = ["nitrogen:10", "steam:10"]'
+    root = data_root_copy(tmp_path, monkeypatch, {"geometries/uniflow.toml": (fit, 'fit = ["stem:10", "nitrogen:10"]')})
     with pytest.raises(InputError) as ei:
         calibrate("uniflow", "solenoid", write=False, max_evals=1)
     assert ei.value.field == "uniflow.toml: calibrate.solenoid.fit" and "'stem:10'" in str(ei.value)
     assert "nitrogen:10, steam:10" in str(ei.value)
+    # the series whose torque is fitted too: a typo there dropped every torque point, the mass flows fitted alone
+    f = root / "geometries" / "uniflow.toml"
+    f.write_text(f.read_text().replace('fit = ["stem:10", "nitrogen:10"]', fit, 1)
+                 .replace('torque_fit = ["nitrogen:10"]', 'torque_fit = ["nitrogn:10"]', 1))
+    with pytest.raises(InputError) as ei:
+        calibrate("uniflow", "solenoid", write=False, max_evals=1)
+    assert ei.value.field == "uniflow.toml: calibrate.solenoid.torque_fit" and "'nitrogn:10'" in str(ei.value)

@@ -355,26 +355,22 @@ def test_the_constant_model_takes_its_coefficient_from_the_machine_file(tmp_path
     """heat_model = "constant" was offered but its h_const could be given nowhere a run reads (an outside probe:
     'h_const: None is not allowed'): it is the machine file's [calibration.h_const], and without one the message
     says so."""
-    import shutil
+    from factories import data_root_copy
 
     from expander_sim.api import run_case
     from expander_sim.errors import InputError
-    from expander_sim.paths import data_root
 
-    for d in ("geometries", "valves", "validation_data"):
-        shutil.copytree(data_root() / d, tmp_path / d)
-    f = tmp_path / "geometries" / "uniflow.toml"
-    text = f.read_text().replace('heat_model = "woschni"', 'heat_model = "constant"', 1)
-    f.write_text(text)
-    monkeypatch.setenv("EXPSIM_DATA", str(tmp_path))
+    root = data_root_copy(tmp_path, monkeypatch, {"geometries/uniflow.toml": ('heat_model = "woschni"',
+                                                                              'heat_model = "constant"')})
+    f = root / "geometries" / "uniflow.toml"
+    text = f.read_text()
     kw = dict(geometry="uniflow", fluid="nitrogen", p_supply=10e5, rpm=300.0, T_wall=400.0)
     with pytest.raises(InputError, match=r"\[calibration.h_const\]"):
         run_case(**kw)
-    f.write_text(text.replace("[calibration.h_cond]", "[calibration.h_const]\nvalue = 300.0\nmin = 0.0\nmax = 1000.0\n"
-                              "source = \"test\"\n\n[calibration.h_cond]", 1))
-    r300 = run_case(**kw)
-    f.write_text(text.replace("[calibration.h_cond]", "[calibration.h_const]\nvalue = 600.0\nmin = 0.0\nmax = 1000.0\n"
-                              "source = \"test\"\n\n[calibration.h_cond]", 1))
-    r600 = run_case(**kw)
+    heat = {}
+    for h in (300.0, 600.0):
+        f.write_text(text.replace("[calibration.h_cond]", f"[calibration.h_const]\nvalue = {h}\nmin = 0.0\n"
+                                  "max = 1000.0\nsource = \"test\"\n\n[calibration.h_cond]", 1))
+        heat[h] = run_case(**kw).heat_to_wall_J
     # a wall hotter than the gas heats it, the more so the larger h
-    assert r300.heat_to_wall_J < 0.0 and r600.heat_to_wall_J < r300.heat_to_wall_J
+    assert heat[300.0] < 0.0 and heat[600.0] < heat[300.0]

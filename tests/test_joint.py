@@ -145,6 +145,19 @@ def test_plan_errors_name_the_key(tmp_path):
                  'max_power = ["steam:12"]\n')
     with pytest.raises(InputError, match="wankel/port max_power.*steam:12.*nitrogen:10, steam:10, steam:15"):
         joint.fit_points(joint.load_plan(p))
+    # an outside review: a typo'd weight turned the dryness fit off, NaN and negative weights passed, a series
+    # without measured torques passed, a bad TOML line was a traceback
+    for text, field in (('dryness_wieght = 2.5\n', "joint_fit.toml: dryness_wieght"),
+                        ('mass_flow_weight = nan\n', "joint_fit.toml: mass_flow_weight"),
+                        ('mass_flow_weight = -3\n', "joint_fit.toml: mass_flow_weight"),
+                        ('fit_brake = "yes"\n', "joint_fit.toml: fit_brake"),
+                        ('[[members]]\npair = "uniflow/solenoid"\nfit = ["stem:10"]\n', "joint_fit.toml: members[0].fit"),
+                        ('[[members]]\npair = "uniflow/solenoid"\nfitt = ["steam:10"]\n', "joint_fit.toml: members[0].fitt"),
+                        ('targets = \n', "joint_fit.toml")):
+        p.write_text(text)
+        with pytest.raises(InputError) as ei:
+            joint.load_plan(p)
+        assert ei.value.field == field, str(ei.value)
 
 
 @pytest.mark.slow

@@ -506,18 +506,16 @@ def test_a_default_wall_model_a_plenum_cannot_feed_names_the_flag_and_the_way_ou
 def test_a_calibrated_value_out_of_range_names_its_file_and_section(tmp_path, monkeypatch):
     """A valve file's [calibrated] value beyond its entry's range was named 'calibration.solenoid_k_close_delay',
     neither the file nor the section it was written in (an outside probe); a params override names params."""
-    import shutil
+    import re
+
+    from factories import data_root_copy
 
     from expander_sim.api import run_case
     from expander_sim.paths import data_root
 
-    for d in ("geometries", "valves", "validation_data"):
-        shutil.copytree(data_root() / d, tmp_path / d)
-    f = tmp_path / "valves" / "solenoid.toml"
-    text = f.read_text()
-    i = text.index("k_close_delay", text.index("[calibrated]"))
-    f.write_text(text[:i] + "k_close_delay = 50" + text[text.index("\n", i):])
-    monkeypatch.setenv("EXPSIM_DATA", str(tmp_path))
+    text = (data_root() / "valves" / "solenoid.toml").read_text()
+    line = re.search(r"(?m)^k_close_delay = .*$", text[text.index("[calibrated]"):]).group(0)
+    data_root_copy(tmp_path, monkeypatch, {"valves/solenoid.toml": (line, "k_close_delay = 50")})
     with pytest.raises(InputError) as e:
         run_case(geometry="uniflow", fluid="nitrogen")
     assert e.value.field == "valves/solenoid.toml: calibrated.k_close_delay", str(e.value)

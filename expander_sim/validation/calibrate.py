@@ -195,9 +195,11 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
     # pressure the thesis did not test is named, not one line that the fit had nothing to fit
     have = sorted({(r["fluid"], float(r["p_supply_bar"]))
                    for r in data.load_torque(machine=machine, inlet=inlet, status="measured")})
-    for fluid, p in plan["series"]:
-        if (fluid, float(p)) not in have:
-            raise InputError(f"{spec.label}: calibrate.{inlet}.fit", f"{fluid}:{p:g}",
+    for key, series in (("fit", plan["series"]), ("torque_fit", plan["torque_series"])):
+        for fluid, p in series:
+            if (fluid, float(p)) in have:
+                continue
+            raise InputError(f"{spec.label}: calibrate.{inlet}.{key}", f"{fluid}:{p:g}",
                              f"a series with measured torques of {machine}/{inlet} in validation_data/torque.csv ("
                              + (", ".join(f"{f}:{q:g}" for f, q in have) or "it has none") + ")")
     if exclude:

@@ -30,7 +30,7 @@ from ..durable import replace_files, writable
 from ..errors import InputError
 from ..machine import load_machine
 from ..machine.locations import valves_dir
-from ..parameter import Parameter
+from ..parameter import Parameter, check_range
 from . import data, sqa_line, summary
 from .calibrate import (TARGETS, bound_warning, replace_block, report_points, residual_scale, solve, torque_point,
                         write_calibrated)
@@ -124,24 +124,58 @@ def load_plan(path: str | Path | None = None) -> JointPlan | None:
 _PLANS: dict[tuple[str, int, int], JointPlan] = {}
 
 
+#: the keys of joint_fit.toml, and of each [[members]] entry
+PLAN_KEYS = ("targets", "fit_brake", "mass_flow_weight", "dryness_weight", "valves", "machines", "members")
+MEMBER_KEYS = ("pair", "fit", "max_power")
+
+
 def _read_plan(path: Path) -> JointPlan:
-    d = tomllib.loads(path.read_text())
+    """The plan of a joint_fit.toml, checked: known keys only (a typo such as dryness_wieght turned a weight off),
+    finite weights >= 0, a boolean fit_brake, lists of parameter names, each member's series measured."""
     label = path.name
+    try:
+        d = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(label, str(path), f"a readable TOML file ({str(exc).splitlines()[0]})") from None
+    for k in d:
+        if k not in PLAN_KEYS:
+            raise InputError(f"{label}: {k}", "an unknown key", "one of " + ", ".join(PLAN_KEYS))
     members = []
     for i, m in enumerate(d.get("members") or []):
+        where = f"{label}: members[{i}]"
+        if not isinstance(m, dict):
+            raise InputError(where, m, "a [[members]] table")
+        for k in m:
+            if k not in MEMBER_KEYS:
+                raise InputError(f"{where}.{k}", "an unknown key", "one of " + ", ".join(MEMBER_KEYS))
         machine, _, inlet = str(m.get("pair", "")).partition("/")
         if not (machine and inlet):
-            raise InputError(f"{label}: members[{i}].pair", m.get("pair", "missing"), '"<machine>/<inlet>"')
-        members.append(Member(machine, inlet, _series(f"{label}: members[{i}].fit", m.get("fit")),
-                              _series(f"{label}: members[{i}].max_power", m.get("max_power"))))
+            raise InputError(f"{where}.pair", m.get("pair", "missing"), '"<machine>/<inlet>"')
+        fit = _series(f"{where}.fit", m.get("fit"))
+        have = {(r["fluid"], float(r["p_supply_bar"]))
+                for r in data.load_torque(machine=machine, inlet=inlet, status="measured")}
+        for fluid, p in fit:
+            if (fluid, p) not in have:
+                raise InputError(f"{where}.fit", f"{fluid}:{p:g}", f"a series with measured torques of "
+                                 f"{machine}/{inlet} (" + (", ".join(f"{f}:{q:g}" for f, q in sorted(have))
+                                                           or "none in validation_data/torque.csv") + ")")
+        members.append(Member(machine, inlet, fit, _series(f"{where}.max_power", m.get("max_power"))))
     targets = str(d.get("targets", "measured"))
     if targets not in TARGETS:
         raise InputError(f"{label}: targets", targets, " or ".join(TARGETS))
-    return JointPlan(tuple(members),
-                     {v: tuple(b.get("parameters", [])) for v, b in (d.get("valves") or {}).items()},
-                     {m: tuple(b.get("parameters", [])) for m, b in (d.get("machines") or {}).items()},
-                     targets, float(d.get("mass_flow_weight", 0.0)), float(d.get("dryness_weight", 0.0)), path,
-                     bool(d.get("fit_brake", True)))
+    weights = [check_range(f"{label}: {k}", d.get(k, 0.0), 0.0, 100.0) for k in ("mass_flow_weight", "dryness_weight")]
+    fit_brake = d.get("fit_brake", True)
+    if not isinstance(fit_brake, bool):
+        raise InputError(f"{label}: fit_brake", fit_brake, "true or false")
+    params = []
+    for sec in ("valves", "machines"):
+        blocks = d.get(sec) or {}
+        for name, b in blocks.items():
+            ps = b.get("parameters", []) if isinstance(b, dict) else None
+            if not (isinstance(ps, list) and all(isinstance(x, str) and x for x in ps)):
+                raise InputError(f"{label}: {sec}.{name}.parameters", ps, "a list of calibration parameter names")
+        params.append({n: tuple(b.get("parameters", [])) for n, b in blocks.items()})
+    return JointPlan(tuple(members), params[0], params[1], targets, weights[0], weights[1], path, fit_brake)
 
 
 def pair_uses_valve(spec, inlet: str, valve: str) -> bool:

@@ -132,6 +132,17 @@ def _fixed_wall(r: dict) -> Problem:
     return None
 
 
+#: the quantities of other_measurements.csv the code reads as numbers (its other values may be ranges: "8-12")
+READ_QUANTITIES = ("friction_torque_mean", "max_power")
+
+
+def _read_value(r: dict) -> Problem:
+    v = r.get("value")
+    if r.get("quantity") in READ_QUANTITIES and not (isinstance(v, float) and math.isfinite(v)):
+        return "value", "empty" if v is None else v, f"a finite number (a {r['quantity']} the code reads)"
+    return None
+
+
 def _mass_flow_units(r: dict) -> Problem:
     # the kg/s column against the thesis's own printed value and unit: a g/s figure typed into it is in (0, 1] too
     v, orig, unit = r.get("mass_flow_kg_s"), r.get("value_orig"), r.get("unit_orig")
@@ -166,6 +177,12 @@ TABLES: dict[str, Table] = {
          "T_wall_K": _number(200.0, 600.0), "wall": Col("enum", ("balance", "fixed"), required=True),
          "T_ambient_K": _number(200.0, 350.0)},
         key=("machine", "inlet", "fluid", "p_supply_bar"), rules=(_pressure_range, _back_pressure, _fixed_wall)),
+    # the thesis's other figures: only what the code reads is checked (calibrate.motored_friction_Nm, summary.py)
+    "other_measurements": Table(
+        {"quantity": Col("text", required=True), **_id(required=False),
+         "p_supply_bar": _number(*P_BAR),  # 0: a valve's figure at no pressure difference
+         "kind": Col("enum", ("calculated", "derived", "measured", "stated"), required=True)},
+        key=(), rules=(_read_value,)),
     "known_misses": Table(
         {"quantity": Col("enum", ("torque", "mass_flow", "exhaust_quality"), required=True), **_id(),
          "error_pct": _number()},
@@ -195,7 +212,7 @@ def check_rows(table: str, file: str, rows: list[dict], lines: list[int], header
             if hit is not None:
                 raise InputError(f"{file} line {line}: {hit[0]}", "empty" if hit[1] is None else hit[1], hit[2])
         k = tuple(r.get(c) for c in spec.key)
-        if k in seen:
+        if spec.key and k in seen:
             raise InputError(f"{file} line {line}", ", ".join(f"{c}={v}" for c, v in zip(spec.key, k)),
                              f"one row per point (line {seen[k]} has the same {', '.join(spec.key)})")
         seen[k] = line
