@@ -137,6 +137,10 @@ def cmd_validate(a: argparse.Namespace) -> int:
             raise InputError(flag, value, f"{what} (it has no meaning without --cross)")
     if a.plots is not None:
         check_output_path("plots", a.plots, directory=True)  # before the runs, not after them
+    if not a.write_known_misses:  # a list naming a point no table measured: said before the runs (refreshing it
+        from .validation.known_misses import load_known_misses  # with --write-known-misses rewrites it)
+
+        load_known_misses()
     check_machines(a.machine)
     specs = compare.load_spec_cache()
     rows = compare.torque_rows(a.machine) + compare.mass_flow_rows(a.machine) + compare.dryness_rows(a.machine)

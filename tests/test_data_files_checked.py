@@ -172,3 +172,15 @@ def test_timing_table_encoding(tmp_path):
     assert [r["open"] for r in spaced.rows] == [r["open"] for r in t0.rows]
     with pytest.raises(InputError, match="uniflow_solenoid.csv.*byte .*UTF-8"):
         TimingTable.from_csv(_table(tmp_path, None, raw=TIMINGS.read_bytes().replace(b"Table", b"T\xe8ble", 1)))
+
+
+def test_a_known_miss_that_names_no_measured_point_is_refused(tmp_path, monkeypatch):
+    """A known_misses.csv row at a speed no table measured (or a fluid never validated) loaded and gated nothing
+    (an outside review)."""
+    from expander_sim.validation.known_misses import load_known_misses
+
+    d = _edit(tmp_path, "known_misses.csv", "torque,uniflow,solenoid,steam,10.0,500,", "torque,uniflow,solenoid,steam,10.0,550,")
+    monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(d))
+    with pytest.raises(InputError) as ei:
+        load_known_misses()
+    assert ei.value.field == "known_misses.csv" and "550 rpm" in str(ei.value) and "torque.csv" in str(ei.value)

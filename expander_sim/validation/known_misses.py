@@ -8,7 +8,9 @@ from __future__ import annotations
 import csv
 import io
 
+from ..csv_text import numbered_rows
 from ..durable import replace_files
+from ..errors import InputError
 from . import data
 
 # issue 5: torque +-5 %, steam mass flow +-15 % (relative); issue 10: exhaust dryness +-0.02 (absolute)
@@ -28,12 +30,31 @@ def key(quantity: str, r: dict) -> tuple:
     return (quantity, r["machine"], r["inlet"], r["fluid"], float(r["p_supply_bar"]), int(r["rpm"]))
 
 
-def load_known_misses() -> dict[tuple, dict]:
-    """The listed misses by :func:`key`; each row as in the file (``likely_cause``, ``error_pct``)."""
+#: the measured points a known miss may name, by quantity: the rows of the table that measured them
+_MEASURED = {"torque": lambda: data.load_torque(status="measured"), "mass_flow": lambda: data.load_mass_flow(flag="m"),
+             "exhaust_quality": lambda: data.load_dryness()}
+
+
+def load_known_misses(check: bool = True) -> dict[tuple, dict]:
+    """The listed misses by :func:`key`; each row as in the file (``likely_cause``, ``error_pct``). With ``check``,
+    a row that names no measured point (a speed not tabulated, a fluid never validated) is refused: it would gate
+    nothing (:func:`write_known_misses` reads without it: it is what refreshes such a list)."""
     path = data.data_dir() / "known_misses.csv"
     if not path.exists():
         return {}
-    return {key(r["quantity"], r): r for r in data.read_csv("known_misses")}
+    rows = {key(r["quantity"], r): r for r in data.read_csv("known_misses")}
+    if not check:
+        return rows
+    points = {q: {key(q, {**m, "fluid": m.get("fluid") or "steam", "p_supply_bar": m.get("p_supply_bar") or 10.0})
+                  for m in load()} for q, load in _MEASURED.items()}
+    for k in rows:
+        if k not in points[k[0]]:
+            raise InputError("known_misses.csv", f"{k[0]} {k[1]}/{k[2]} {k[3]} {k[4]:g} bar {k[5]} rpm",
+                             f"a measured point of its quantity (a row of {FILES_OF[k[0]]})")
+    return rows
+
+
+FILES_OF = {"torque": "torque.csv", "mass_flow": "mass_flow.csv (flag m)", "exhaust_quality": "dryness.csv"}
 
 
 def _raw_rows() -> list[dict]:
@@ -41,15 +62,14 @@ def _raw_rows() -> list[dict]:
     path = data.data_dir() / "known_misses.csv"
     if not path.exists():
         return []
-    with open(path, newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+    return [r for _, r in numbered_rows(path.read_bytes(), "validation data file known_misses.csv")[1]]
 
 
 def write_known_misses(torque_records: list[dict], mass_records: list[dict],
                        dryness_records: list[dict] | None = None) -> int:
     """Write today's misses (``compare`` records) with the causes already listed; return how many. The rows
     of machines the records do not cover (``validate --machine counterflow``) are kept as they are."""
-    old = load_known_misses()
+    old = load_known_misses(check=False)
     covered = {r["machine"] for recs in (torque_records, mass_records, dryness_records or []) for r in recs}
     rows = [r for r in _raw_rows() if r["machine"] not in covered]
     for quantity, recs in (("torque", torque_records), ("mass_flow", mass_records),
