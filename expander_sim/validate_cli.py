@@ -144,6 +144,7 @@ def cmd_validate(a: argparse.Namespace) -> int:
     check_machines(a.machine)
     specs = compare.load_spec_cache()
     rows = compare.torque_rows(a.machine) + compare.mass_flow_rows(a.machine) + compare.dryness_rows(a.machine)
+    compare.check_series(rows)
     rows = intervals.with_joint_rows(rows)  # a member's interval needs every joint fit point's sensitivities
     n_runs = len(intervals.plan_tasks(rows, specs)[0])
     with Executor(jobs=a.jobs, scheduler=a.scheduler, fluids=[r["fluid"] for r in rows]) as ex:

@@ -184,3 +184,16 @@ def test_a_known_miss_that_names_no_measured_point_is_refused(tmp_path, monkeypa
     with pytest.raises(InputError) as ei:
         load_known_misses()
     assert ei.value.field == "known_misses.csv" and "550 rpm" in str(ei.value) and "torque.csv" in str(ei.value)
+
+
+def test_a_series_whose_conditions_cannot_run_is_named_before_the_runs(tmp_path, monkeypatch, capsys):
+    """A nitrogen series at 60 K (inside the column's range, below the gas table) failed every point of the series
+    with the flag's name, `T`, and validate went on (an outside probe): one line naming the file and the series."""
+    from expander_sim.cli import main
+
+    d = _edit(tmp_path, "operating_conditions.csv", "uniflow,solenoid,nitrogen,10,,,303,",
+              "uniflow,solenoid,nitrogen,10,,,60,")
+    monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(d))
+    assert main(["validate", "--machine", "uniflow", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "operating_conditions.csv: the uniflow solenoid nitrogen 10 bar series: T_supply_K" in err

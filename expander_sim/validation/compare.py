@@ -35,6 +35,22 @@ def series_conditions(machine: str, inlet: str, fluid: str, p_supply_bar: float)
     return kw
 
 
+def check_series(rows: list[dict]) -> None:
+    """Each test series of ``rows`` runnable at its operating_conditions.csv conditions (fluid, pressures,
+    supply temperature), before any point runs: a bad row is one line naming the file and the series, not every
+    point of the series failing with a command-line flag's name."""
+    from ..assemble import check_conditions
+
+    for m, inlet, fluid, p in data.series_keys(rows):
+        kw = series_conditions(m, inlet, fluid, p)
+        try:
+            check_conditions(kw["fluid"], kw["p_supply"], kw.get("T_supply"), kw["p_exhaust"])
+        except InputError as e:
+            col = {"p": "p_supply_bar", "p-exhaust": "p_back_bar", "T": "T_supply_K"}.get(e.field, e.field)
+            raise InputError(f"operating_conditions.csv: the {m} {inlet} {fluid} {p:g} bar series: {col}", e.value,
+                             e.allowed) from None
+
+
 def simulate(row: dict, spec=None, params: dict | None = None, settings: SolverSettings | None = None,
              traces: bool = False, calibrated: bool = True, p_supply_bar: float | None = None) -> Result:
     """Run one measured (or blind) point of ``torque.csv``/``mass_flow.csv`` at its series' conditions;
