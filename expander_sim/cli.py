@@ -75,7 +75,8 @@ def _add_case_args(p: argparse.ArgumentParser, sweep: bool) -> None:
     p.add_argument("--losses", default="all", help="all, none, or a list of heat,condensation,leakage,friction")
     p.add_argument("--T-wall", default=None, help="wall temperature, e.g. 120C (default: between the exhaust "
                    "saturation and supply temperatures for steam, the supply temperature for gases)")
-    p.add_argument("--heat-model", default=None, help="woschni, annand, adair or wankel (default: per machine)")
+    p.add_argument("--heat-model", default=None, help="woschni, annand, adair, wankel, constant (h from the machine "
+                   "file's [calibration.h_const]) or none (default: per machine)")
 
 
 def _case_kwargs(a: argparse.Namespace) -> dict:
