@@ -165,7 +165,8 @@ def _summary(r: dict) -> str:
         f" cycle, filling factor {f(r['filling_factor'], '.3f')})",
         f"  isentropic eff.    {f(r['isentropic_efficiency'], '9.4f')}         exhaust quality "
         f"{f(r['exhaust_quality'], '.4f')} ({r['exhaust_phase']})",
-        f"  heat to wall       {r['heat_to_wall_J']:9.4f} J/cycle  leakage {r['leakage_kg'] * 1e6:.3f} mg/cycle",
+        # + 0.0: a round-off heat of -1e-12 J printed as "-0.0000" read as a loss where there is none
+        f"  heat to wall       {round(r['heat_to_wall_J'], 4) + 0.0:9.4f} J/cycle  leakage {r['leakage_kg'] * 1e6:.3f} mg/cycle",
         f"  converged {r['converged']} after {r['cycles']} cycles; mass residual {r['mass_balance_rel']:.1e},"
         f" energy residual {r['energy_balance_rel']:.1e}; {r['wall_time_s']:.2f} s",
     ]
