@@ -134,3 +134,28 @@ def test_checkpoint_without_cross_is_refused_in_one_line():
     assert r.returncode != 0
     assert "checkpoint" in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
+
+
+def test_an_edited_refit_record_is_refused_not_reused(tmp_path):
+    """A checkpoint line whose refit values were edited by hand ({} made the 'out-of-sample' torques the in-sample
+    ones, a NaN printed bare NaN into --json) was reused, and "fit": null was a traceback (an outside probe): a
+    record carries its own digest, and an edited one is refused naming its line."""
+    import json
+
+    path = tmp_path / "cp.jsonl"
+    c = cp.RefitCheckpoint(path, {})
+    c.fit("fold", lambda: dict(FIT))
+    c.close()
+    good = path.read_text()
+    rec = json.loads(good)
+    for edit in ({**rec["fit"], "values": {}}, {**rec["fit"], "evaluations": -5}, None):
+        path.write_text(json.dumps({**rec, "fit": edit}) + "\n")
+        with pytest.raises(InputError, match="line 1"):
+            cp.RefitCheckpoint(path, {})
+    # an older version's record (no digest) is not reused: its fold runs again
+    path.write_text(json.dumps({k: v for k, v in rec.items() if k != "fit_sha256"}) + "\n")
+    calls = []
+    again = cp.RefitCheckpoint(path, {})
+    again.fit("fold", lambda: calls.append(1) or dict(FIT))
+    again.close()
+    assert calls == [1]

@@ -53,6 +53,11 @@ def inputs_digest() -> str:
     return h.hexdigest()
 
 
+def _fit_digest(fit: dict) -> str:
+    """sha256 of a refit record as written (its own key order): a line whose record was edited no longer matches."""
+    return hashlib.sha256(json.dumps(fit).encode()).hexdigest()
+
+
 class RefitCheckpoint:
     """Finished refits in FILE by key; :meth:`fit` returns a kept refit or runs and keeps a new one."""
 
@@ -69,10 +74,19 @@ class RefitCheckpoint:
             for n, line in enumerate(whole.splitlines(), 1):
                 try:
                     rec = json.loads(line)
-                    records.append((rec["key"], rec["fit"]))
+                    key, fit, digest = rec["key"], rec["fit"], rec.get("fit_sha256")
+                    if not isinstance(fit, dict):
+                        raise TypeError
                 except (ValueError, KeyError, TypeError):
                     raise InputError("checkpoint", str(path), f"a new file or one written by `expsim validate "
                                      f"--cross --checkpoint` (line {n} is not a refit record)") from None
+                if digest is None:  # an older version's record: not reused (its key would not match anyway)
+                    continue
+                if digest != _fit_digest(fit):  # edited by hand: its values would pass for a refit's
+                    raise InputError("checkpoint", str(path), f"a file written by `expsim validate --cross "
+                                     f"--checkpoint` (line {n}'s refit was edited: its digest does not match; "
+                                     "remove that line to run its refit again)")
+                records.append((key, fit))
             if cut and not _RECORD_START.startswith(cut[:len(_RECORD_START)]):
                 raise InputError("checkpoint", str(path), "a new file or one written by `expsim validate --cross "
                                  "--checkpoint` (its last line is not a refit record)")
@@ -92,7 +106,7 @@ class RefitCheckpoint:
             return self.kept[k]
         fit = compute()
         # JSON keeps a float's shortest round-trip text: the values read back are the computed ones, bit for bit
-        self._log.write(json.dumps({"fold": fold, "key": k, "fit": fit}) + "\n")  # in the fit's own key order
+        self._log.write(json.dumps({"fold": fold, "key": k, "fit": fit, "fit_sha256": _fit_digest(fit)}) + "\n")
         self.kept[k] = fit
         self.run += 1
         return fit
