@@ -182,18 +182,33 @@ def cmd_cross(a: argparse.Namespace) -> int:
     from .validation import compare
     from .validation.cross import cross_records, cross_summary
 
+    from .validation import joint
+    from .validation.cross import per_pair_refits
+
+    for flag, value in (("write-known-misses", a.write_known_misses or None), ("plots", a.plots)):
+        if value is not None:  # the in-sample run's outputs: a cross-validation would silently not write them
+            raise InputError(flag, value, "an output of `expsim validate` without --cross")
     a.max_evals = 20 if a.max_evals is None else a.max_evals
-    a.targets = a.targets or "table"
     if a.max_evals < 1:
         raise InputError("max-evals", a.max_evals, "an integer >= 1")
+    check_machines(a.machine)
+    plan = joint.load_plan()
+    own = per_pair_refits(a.machine, plan)
+    if a.targets is not None and plan is not None and not own:
+        raise InputError("targets", a.targets, f"the targets of per-pair refits; these series are refit jointly, on "
+                         f"the joint plan's own ({plan.targets}, validation_data/joint_fit.toml)")
+    a.targets = a.targets or "table"
+    if plan is None:
+        sys.stderr.write("validate --cross: no validation_data/joint_fit.toml: each pair is refit on its own "
+                         "calibration plan\n")
+    targets_used = "; ".join(([f"{plan.targets} (the joint plan's)"] if plan is not None else [])
+                             + ([f"{a.targets} (per-pair refits)"] if own else []))
     if a.fit_fluid is not None:
-        from .validation import joint
         from .validation.cross import check_fit_fluid
 
         if a.in_sample:
             raise InputError("fit-fluid", a.fit_fluid, "a fit on one fluid alone, so not with --in-sample")
-        check_fit_fluid(joint.load_plan(), a.fit_fluid)  # before any process starts
-    check_machines(a.machine)
+        check_fit_fluid(plan, a.fit_fluid)  # before any process starts
     checkpoint = None
     if a.checkpoint is not None:
         from .validation.checkpoint import RefitCheckpoint
@@ -222,7 +237,7 @@ def cmd_cross(a: argparse.Namespace) -> int:
     what = ("a refit on all its pair's series (in sample)" if a.in_sample else
             f"one joint fit on the {a.fit_fluid} series only" if a.fit_fluid else "a fit that left it out")
     print(f"cross-validation: each 10 bar series predicted by {what} (refits: at most {a.max_evals} evaluations "
-          f"each, from the machine files' starting values; torque targets: {a.targets})")
+          f"each, from the machine files' starting values; torque targets: {targets_used})")
     fits = {}
     for r in recs:
         fits.setdefault(r["series"], r["cross_fit"])

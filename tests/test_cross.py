@@ -90,3 +90,15 @@ def test_fit_fluid_errors_name_the_flag(argv, flag, capsys):
     assert main(argv) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and flag in err[0], err
+
+
+def test_cross_refuses_what_it_would_silently_ignore(capsys):
+    """--cross took --write-known-misses and --plots and wrote nothing, and took --targets though every refit was a
+    joint one on the joint plan's own targets, its header naming the flag's (an outside probe): each is one line."""
+    from expander_sim.cli import main
+
+    for extra, flag in ((["--write-known-misses"], "write-known-misses"), (["--plots", "p"], "plots"),
+                        (["--targets", "combined"], "targets")):
+        assert main(["validate", "--cross", "--machine", "uniflow", "--max-evals", "1", "--quiet"] + extra) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"expsim: error: {flag}:") and err.count("\n") == 1, err

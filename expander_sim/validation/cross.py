@@ -91,7 +91,6 @@ def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jo
     only, predict steam"): one joint refit on that fluid's series alone predicts every series of the other
     fluids (each record's ``excluded_series`` its own series, left out with all of its fluid's). ``checkpoint``:
     every refit taken from it when it holds one of the same inputs, else run and kept in it as it finishes."""
-    pairs = sorted({(r["machine"], r["inlet"]) for r in compare.torque_rows(machines)})
     plan = joint.load_plan()
     out = []
     if fit_fluid is not None:
@@ -100,10 +99,8 @@ def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jo
     if plan is not None:
         out += joint_cross_records(plan, machines, max_evals, jobs, scheduler, executor, progress, in_sample,
                                    checkpoint)
-    for machine, inlet in pairs:
+    for machine, inlet in per_pair_refits(machines, plan):
         spec = load_machine(machine)
-        if inlet not in (spec.data.get("calibrate") or {}) or (plan is not None and plan.member(machine, inlet)):
-            continue
         shared = kept(checkpoint, f"{machine}/{inlet} in sample",
                       lambda: cross_fit(machine, spec, inlet, None, max_evals, jobs, scheduler, progress, targets,
                                         executor)) if in_sample else None
@@ -112,6 +109,17 @@ def cross_records(machines: Iterable[str] | None = None, max_evals: int = 20, jo
                                  lambda: cross_fit(machine, spec, inlet, (fluid, p), max_evals, jobs, scheduler,
                                                    progress, targets, executor))
             out += series_records((machine, inlet, fluid, p), lambda row, f=fit: f["values"], fit, executor, in_sample)
+    return out
+
+
+def per_pair_refits(machines: list[str] | None, plan: joint.JointPlan | None) -> list[tuple[str, str]]:
+    """The pairs :func:`cross_records` refits on their own (a calibration plan, no joint membership): the only
+    refits whose torque targets ``targets`` chooses (the joint refits take the joint plan's)."""
+    out = []
+    for machine, inlet in sorted({(r["machine"], r["inlet"]) for r in compare.torque_rows(machines)}):
+        spec = load_machine(machine)
+        if inlet in (spec.data.get("calibrate") or {}) and not (plan is not None and plan.member(machine, inlet)):
+            out.append((machine, inlet))
     return out
 
 
