@@ -153,7 +153,14 @@ def test_plan_errors_name_the_key(tmp_path):
                         ('fit_brake = "yes"\n', "joint_fit.toml: fit_brake"),
                         ('[[members]]\npair = "uniflow/solenoid"\nfit = ["stem:10"]\n', "joint_fit.toml: members[0].fit"),
                         ('[[members]]\npair = "uniflow/solenoid"\nfitt = ["steam:10"]\n', "joint_fit.toml: members[0].fitt"),
-                        ('targets = \n', "joint_fit.toml")):
+                        ('targets = \n', "joint_fit.toml"),
+                        ('targets = "measured"\n', "joint_fit.toml: members"),
+                        ('[[members]]\npair = "uniflow/solenoid"\nfit = []\n', "joint_fit.toml: members[0].fit"),
+                        ('[[members]]\npair = "uniflow/solenoid"\nfit = "steam:10"\n', "joint_fit.toml: members[0].fit"),
+                        ('[[members]]\npair = "uniflow/solenoid"\nfit = ["steam:10", "steam:10.0"]\n',
+                         "joint_fit.toml: members[0].fit"),
+                        ('[[members]]\npair = "uniflow/solenoid"\nfit = ["steam:10"]\n'
+                         '[[members]]\npair = "uniflow/solenoid"\nfit = ["nitrogen:10"]\n', "joint_fit.toml: members[1].pair")):
         p.write_text(text)
         with pytest.raises(InputError) as ei:
             joint.load_plan(p)

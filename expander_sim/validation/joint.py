@@ -99,13 +99,19 @@ class JointPlan:
 
 
 def _series(where: str, items) -> tuple[tuple[str, float], ...]:
+    """The series of a list of "<fluid>:<supply bar>" entries, each once (a series listed twice weighs twice)."""
+    if items is not None and not isinstance(items, list):  # a string would be read a character at a time
+        raise InputError(where, items, 'a list of "<fluid>:<supply bar>" entries such as ["steam:10"]')
     out = []
     for s in items or []:
         fluid, _, p = str(s).partition(":")
         try:
-            out.append((fluid, float(p)))
+            series = (fluid, float(p))
         except ValueError:
             raise InputError(where, s, 'entries "<fluid>:<supply bar>" such as "steam:10"') from None
+        if series in out:
+            raise InputError(where, s, "each series once")
+        out.append(series)
     return tuple(out)
 
 
@@ -140,8 +146,15 @@ def _read_plan(path: Path) -> JointPlan:
     for k in d:
         if k not in PLAN_KEYS:
             raise InputError(f"{label}: {k}", "an unknown key", "one of " + ", ".join(PLAN_KEYS))
+    targets = str(d.get("targets", "measured"))
+    if targets not in TARGETS:
+        raise InputError(f"{label}: targets", targets, " or ".join(TARGETS))
     members = []
-    for i, m in enumerate(d.get("members") or []):
+    listed = d.get("members")
+    if not (isinstance(listed, list) and listed):
+        raise InputError(f"{label}: members", "missing" if listed is None else listed,
+                         "[[members]] tables, at least one (pair = \"<machine>/<inlet>\", fit = [series])")
+    for i, m in enumerate(listed):
         where = f"{label}: members[{i}]"
         if not isinstance(m, dict):
             raise InputError(where, m, "a [[members]] table")
@@ -151,7 +164,11 @@ def _read_plan(path: Path) -> JointPlan:
         machine, _, inlet = str(m.get("pair", "")).partition("/")
         if not (machine and inlet):
             raise InputError(f"{where}.pair", m.get("pair", "missing"), '"<machine>/<inlet>"')
+        if any((x.machine, x.inlet) == (machine, inlet) for x in members):  # its series would count twice
+            raise InputError(f"{where}.pair", m["pair"], "a pair no other member names")
         fit = _series(f"{where}.fit", m.get("fit"))
+        if not fit:  # its parameters would be written back at their starting values, fitted on nothing
+            raise InputError(f"{where}.fit", m.get("fit", "missing"), 'a non-empty list of series such as ["steam:10"]')
         have = {(r["fluid"], float(r["p_supply_bar"]))
                 for r in data.load_torque(machine=machine, inlet=inlet, status="measured")}
         for fluid, p in fit:
@@ -160,9 +177,6 @@ def _read_plan(path: Path) -> JointPlan:
                                  f"{machine}/{inlet} (" + (", ".join(f"{f}:{q:g}" for f, q in sorted(have))
                                                            or "none in validation_data/torque.csv") + ")")
         members.append(Member(machine, inlet, fit, _series(f"{where}.max_power", m.get("max_power"))))
-    targets = str(d.get("targets", "measured"))
-    if targets not in TARGETS:
-        raise InputError(f"{label}: targets", targets, " or ".join(TARGETS))
     weights = [check_range(f"{label}: {k}", d.get(k, 0.0), 0.0, 100.0) for k in ("mass_flow_weight", "dryness_weight")]
     fit_brake = d.get("fit_brake", True)
     if not isinstance(fit_brake, bool):
