@@ -149,6 +149,10 @@ def _read_plan(path: Path) -> JointPlan:
     targets = str(d.get("targets", "measured"))
     if targets not in TARGETS:
         raise InputError(f"{label}: targets", targets, " or ".join(TARGETS))
+    weights = [check_range(f"{label}: {k}", d.get(k, 0.0), 0.0, 100.0) for k in ("mass_flow_weight", "dryness_weight")]
+    fit_brake = d.get("fit_brake", True)
+    if not isinstance(fit_brake, bool):
+        raise InputError(f"{label}: fit_brake", fit_brake, "true or false")
     members = []
     listed = d.get("members")
     if not (isinstance(listed, list) and listed):
@@ -177,10 +181,6 @@ def _read_plan(path: Path) -> JointPlan:
                                  f"{machine}/{inlet} (" + (", ".join(f"{f}:{q:g}" for f, q in sorted(have))
                                                            or "none in validation_data/torque.csv") + ")")
         members.append(Member(machine, inlet, fit, _series(f"{where}.max_power", m.get("max_power"))))
-    weights = [check_range(f"{label}: {k}", d.get(k, 0.0), 0.0, 100.0) for k in ("mass_flow_weight", "dryness_weight")]
-    fit_brake = d.get("fit_brake", True)
-    if not isinstance(fit_brake, bool):
-        raise InputError(f"{label}: fit_brake", fit_brake, "true or false")
     params = []
     for sec in ("valves", "machines"):
         blocks = d.get(sec) or {}
