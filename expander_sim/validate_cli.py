@@ -371,6 +371,7 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
     if a.geometry is None:
         raise InputError("geometry", "missing", "uniflow, counterflow or wankel (or --joint)")
     a.max_evals = a.max_evals or 60
+    frac = bound_fraction()  # read before the fit, not after it wrote the machine file
     with Progress(a.max_evals, "calibrate", quiet=a.quiet) as bar:  # one step per objective evaluation
         rep = calibrate(a.geometry, a.inlet, jobs=a.jobs, scheduler=a.scheduler, max_evals=a.max_evals,
                         progress=lambda n, cost, params: bar.update(
@@ -380,7 +381,7 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
           f"after {rep['evaluations']} evaluations" + (" (budget spent: not converged)" if rep["stopped"] == "budget" else ""))
     for k, v in rep["parameters"].items():
         print(f"  {k} = {v:.6g}")
-    for w in bound_warnings(load_machine(rep["machine"]), rep["inlet"], rep["parameters"], bound_fraction()):
+    for w in bound_warnings(load_machine(rep["machine"]), rep["inlet"], rep["parameters"], frac):
         print(w)
     for p in rep["points"]:
         e = "failed" if p["error"] is None else f"{100 * p['error']:+.1f} %"
@@ -396,6 +397,7 @@ def cmd_calibrate_joint(a: argparse.Namespace) -> int:
     from .validation.joint import calibrate_joint, joint_bound_warnings, load_plan
 
     plan = load_plan()
+    frac = bound_fraction()  # its settings file read before the fit's minutes, not after its files were written
     n = a.max_evals or 120
     with Progress(n, "calibrate --joint", quiet=a.quiet) as bar:
         rep = calibrate_joint(plan, jobs=a.jobs, scheduler=a.scheduler, max_evals=n, write=not a.dry_run,
@@ -404,7 +406,7 @@ def cmd_calibrate_joint(a: argparse.Namespace) -> int:
           f"(targets {rep['targets']})" + (", budget spent: not converged" if rep["stopped"] == "budget" else ""))
     for k, v in rep["parameters"].items():
         print(f"  {k} = {v:.6g}")
-    for w in joint_bound_warnings(plan, rep["parameters"], bound_fraction()):
+    for w in joint_bound_warnings(plan, rep["parameters"], frac):
         print(w)
     for p in rep["points"]:
         e = "failed" if p["error"] is None else f"{100 * p['error']:+.1f} %"

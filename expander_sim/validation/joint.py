@@ -288,7 +288,8 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     ``jobs`` processes or on ``scheduler`` for this fit)."""
     plan = plan or load_plan()
     if plan is None:
-        raise InputError("calibrate --joint", "validation_data/joint_fit.toml", "a joint calibration plan")
+        raise InputError("calibrate --joint", str(data.data_dir() / PLAN_FILE), "an existing joint calibration plan "
+                         "(the file is missing; EXPSIM_VALIDATION_DATA or EXPSIM_DATA names its directory)")
     if exclude is not None:
         plan = plan.without(exclude)
         write = False

@@ -62,7 +62,9 @@ class Col:
 
     def allowed(self) -> str:
         if self.kind == "enum":
-            return "one of " + ", ".join(self.choices())
+            choices = self.choices()
+            return ("one of " + ", ".join(choices) if choices else
+                    "a machine of the data root (its geometries/ holds none: EXPSIM_DATA names the root)")
         if self.kind == "text":
             return "text"
         if self.kind == "fluid":
