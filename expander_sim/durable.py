@@ -55,8 +55,14 @@ def replace_files(texts: dict[Path, str], field: str) -> None:
                     os.fsync(f.fileno())
             except OSError as e:
                 raise _unusable(field, path, e, "write") from None
-        for tmp, path in done:
-            os.replace(tmp, path)
+        for i, (tmp, path) in enumerate(done):
+            try:
+                os.replace(tmp, path)
+            except OSError as e:  # an immutable target (chattr +i) passes the access checks, and refuses here
+                if i:  # the renames before it stand: say which, as the all-or-nothing promise is broken here
+                    e = OSError(e.errno, f"{e.strerror}; already replaced: "
+                                + ", ".join(str(p) for _t, p in done[:i]))
+                raise _unusable(field, path, e, "replace") from None
         for d in {path.parent for _tmp, path in done}:
             fsync_dir(d)
         done = []

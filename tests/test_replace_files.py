@@ -48,3 +48,24 @@ def test_two_blocks_of_one_file_are_edited_in_turn_then_written_once(tmp_path):
     replace_files(edits, "calibrate")
     text = m.read_text()
     assert "ring_gap_um = 1.25" in text and "ring_gap_um = 2.5" in text
+
+
+def test_a_target_that_refuses_its_rename_is_one_line(tmp_path, monkeypatch):
+    """An immutable file (chattr +i) passes the access checks and refuses the rename: it was a PermissionError
+    traceback after a whole validate run (an outside probe)."""
+    import os
+
+    from expander_sim import durable
+    from expander_sim.errors import InputError
+
+    f = tmp_path / "a.csv"
+    f.write_text("old")
+
+    def refuse(src, dst):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "replace", refuse)
+    with pytest.raises(InputError) as ei:
+        durable.replace_files({f: "new"}, "write-known-misses")
+    assert ei.value.field == "write-known-misses" and "Operation not permitted" in str(ei.value)
+    assert f.read_text() == "old" and not list(tmp_path.glob(".a.csv.tmp-*"))
