@@ -208,7 +208,7 @@ def cmd_cross(a: argparse.Namespace) -> int:
 
         if a.in_sample:
             raise InputError("fit-fluid", a.fit_fluid, "a fit on one fluid alone, so not with --in-sample")
-        check_fit_fluid(plan, a.fit_fluid)  # before any process starts
+        check_fit_fluid(plan, a.fit_fluid, a.machine)  # before any process starts
     checkpoint = None
     if a.checkpoint is not None:
         from .validation.checkpoint import RefitCheckpoint

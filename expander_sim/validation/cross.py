@@ -179,14 +179,19 @@ def plan_fluids(plan: "joint.JointPlan") -> list[str]:
     return sorted({f for m in plan.members for f, _p in m.series})
 
 
-def check_fit_fluid(plan: "joint.JointPlan | None", fit_fluid: str) -> None:
-    """``fit_fluid`` is one of the joint plan's fluids and another is left to predict, else InputError."""
+def check_fit_fluid(plan: "joint.JointPlan | None", fit_fluid: str, machines: Iterable[str] | None = None) -> None:
+    """``fit_fluid`` is one of the joint plan's fluids and another is left to predict, and ``machines`` (None:
+    all) hold a member of the plan to predict, else InputError."""
     if plan is None:
         raise InputError("fit-fluid", fit_fluid, "a joint calibration plan (validation_data/joint_fit.toml)")
     fluids = plan_fluids(plan)
     if fit_fluid not in fluids or len(fluids) < 2:
         raise InputError("fit-fluid", fit_fluid, "one of the joint plan's fluids (" + ", ".join(fluids)
                          + ") with another fluid left to predict")
+    members = sorted({m.machine for m in plan.members})
+    if machines and not set(machines) & set(members):  # nothing to predict: an empty report, said in one line
+        raise InputError("machine", ", ".join(machines), "a machine of the joint plan's members (" + ", ".join(members)
+                         + ") for --fit-fluid")
 
 
 def fluid_cross_records(plan: "joint.JointPlan", fit_fluid: str, machines: Iterable[str] | None, max_evals: int,
