@@ -169,6 +169,18 @@ def condition_key(r: dict) -> tuple:
     return (r["machine"], r["inlet"], r["fluid"], float(r["p_supply_bar"]), int(r["rpm"]))
 
 
+def check_measured_series(where: str, machine: str, inlet: str, series) -> None:
+    """Each (fluid, supply bar) of ``series`` has measured torques of the pair, else an InputError naming
+    ``where`` and the series there are: a typo ("stem:10") or an untested pressure, not a fit on nothing."""
+    have = sorted({(r["fluid"], float(r["p_supply_bar"]))
+                   for r in data.load_torque(machine=machine, inlet=inlet, status="measured")})
+    for fluid, p in series:
+        if (fluid, float(p)) not in have:
+            raise InputError(where, f"{fluid}:{p:g}", f"a series with measured torques of {machine}/{inlet} in "
+                             "validation_data/torque.csv (" + (", ".join(f"{f}:{q:g}" for f, q in have)
+                                                               or "it has none") + ")")
+
+
 def without_series(plan: dict, exclude: list[tuple[str, float]]) -> dict:
     """The fit plan with the series ``exclude`` (``(fluid, p_supply_bar)``) left out of every list."""
     keep = [s for s in plan["series"] if s not in exclude]
@@ -191,17 +203,8 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
     spec = load_machine(machine)
     inlet = spec._check_inlet(inlet)
     plan = fit_plan(spec, inlet)
-    # every series the plan names has measured torques of this machine and inlet: a typo ("stem:10") or a
-    # pressure the thesis did not test is named, not one line that the fit had nothing to fit
-    have = sorted({(r["fluid"], float(r["p_supply_bar"]))
-                   for r in data.load_torque(machine=machine, inlet=inlet, status="measured")})
     for key, series in (("fit", plan["series"]), ("torque_fit", plan["torque_series"])):
-        for fluid, p in series:
-            if (fluid, float(p)) in have:
-                continue
-            raise InputError(f"{spec.label}: calibrate.{inlet}.{key}", f"{fluid}:{p:g}",
-                             f"a series with measured torques of {machine}/{inlet} in validation_data/torque.csv ("
-                             + (", ".join(f"{f}:{q:g}" for f, q in have) or "it has none") + ")")
+        check_measured_series(f"{spec.label}: calibrate.{inlet}.{key}", machine, inlet, series)
     if exclude:
         plan = without_series(plan, exclude)
         write = False

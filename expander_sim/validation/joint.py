@@ -32,8 +32,8 @@ from ..machine import load_machine
 from ..machine.locations import valves_dir
 from ..parameter import Parameter, check_range
 from . import data, sqa_line, summary
-from .calibrate import (TARGETS, bound_warning, replace_block, report_points, residual_scale, solve, torque_point,
-                        write_calibrated)
+from .calibrate import (TARGETS, bound_warning, check_measured_series, replace_block, report_points, residual_scale,
+                        solve, torque_point, write_calibrated)
 from .calibrate import fit_points as pair_fit_points
 
 PLAN_FILE = "joint_fit.toml"
@@ -173,13 +173,7 @@ def _read_plan(path: Path) -> JointPlan:
         fit = _series(f"{where}.fit", m.get("fit"))
         if not fit:  # its parameters would be written back at their starting values, fitted on nothing
             raise InputError(f"{where}.fit", m.get("fit", "missing"), 'a non-empty list of series such as ["steam:10"]')
-        have = {(r["fluid"], float(r["p_supply_bar"]))
-                for r in data.load_torque(machine=machine, inlet=inlet, status="measured")}
-        for fluid, p in fit:
-            if (fluid, p) not in have:
-                raise InputError(f"{where}.fit", f"{fluid}:{p:g}", f"a series with measured torques of "
-                                 f"{machine}/{inlet} (" + (", ".join(f"{f}:{q:g}" for f, q in sorted(have))
-                                                           or "none in validation_data/torque.csv") + ")")
+        check_measured_series(f"{where}.fit", machine, inlet, fit)
         members.append(Member(machine, inlet, fit, _series(f"{where}.max_power", m.get("max_power"))))
     params = []
     for sec in ("valves", "machines"):

@@ -30,9 +30,10 @@ def key(quantity: str, r: dict) -> tuple:
     return (quantity, r["machine"], r["inlet"], r["fluid"], float(r["p_supply_bar"]), int(r["rpm"]))
 
 
-#: the measured points a known miss may name, by quantity: the rows of the table that measured them
-_MEASURED = {"torque": lambda: data.load_torque(status="measured"), "mass_flow": lambda: data.load_mass_flow(flag="m"),
-             "exhaust_quality": lambda: data.load_dryness()}
+#: the measured points a known miss may name, by quantity: the table that measured them, and its rows
+_MEASURED = {"torque": ("torque.csv", lambda: data.load_torque(status="measured")),
+             "mass_flow": ("mass_flow.csv (flag m)", lambda: data.load_mass_flow(flag="m")),
+             "exhaust_quality": ("dryness.csv", data.load_dryness)}
 
 
 def load_known_misses(check: bool = True) -> dict[tuple, dict]:
@@ -45,16 +46,12 @@ def load_known_misses(check: bool = True) -> dict[tuple, dict]:
     rows = {key(r["quantity"], r): r for r in data.read_csv("known_misses")}
     if not check:
         return rows
-    points = {q: {key(q, {**m, "fluid": m.get("fluid") or "steam", "p_supply_bar": m.get("p_supply_bar") or 10.0})
-                  for m in load()} for q, load in _MEASURED.items()}
+    points = {q: {key(q, m) for m in load()} for q, (_file, load) in _MEASURED.items()}
     for k in rows:
         if k not in points[k[0]]:
             raise InputError("known_misses.csv", f"{k[0]} {k[1]}/{k[2]} {k[3]} {k[4]:g} bar {k[5]} rpm",
-                             f"a measured point of its quantity (a row of {FILES_OF[k[0]]})")
+                             f"a measured point of its quantity (a row of {_MEASURED[k[0]][0]})")
     return rows
-
-
-FILES_OF = {"torque": "torque.csv", "mass_flow": "mass_flow.csv (flag m)", "exhaust_quality": "dryness.csv"}
 
 
 def _raw_rows() -> list[dict]:

@@ -23,13 +23,6 @@ FLUIDS = ("steam", "nitrogen", "air")
 P_BAR = (0.0, 100.0)        # the rig's source-pressure sensor range, Table 3-1 [bar]
 
 
-def _machines() -> tuple[str, ...]:
-    """The machines a table may name: the data root's (a user's own machine file in geometries/ too)."""
-    from ..machine import builtin_machines
-
-    return tuple(builtin_machines())
-
-
 def _known_fluid(name: str) -> bool:
     """A fluid as the tables spell it: lower case (their filters compare the text), a name or alias expsim knows."""
     from ..fluids import resolve_name
@@ -45,25 +38,23 @@ def _known_fluid(name: str) -> bool:
 
 @dataclass(frozen=True)
 class Col:
-    """One column: ``kind`` "enum" (one of ``values``, or of what ``values_of()`` gives where the list is the
-    data root's), "fluid" (:func:`_known_fluid`), "number" (finite, in [lo, hi], ``lo_open``: lo excluded), "int"
-    (an integral number in [lo, hi]) or "text"; ``required``: the cell may not be empty."""
+    """One column: ``kind`` "enum" (one of ``values``), "machine" (one of the data root's machines, a user's own
+    file in geometries/ too), "fluid" (:func:`_known_fluid`), "number" (finite, in [lo, hi], ``lo_open``: lo
+    excluded), "int" (an integral number in [lo, hi]) or "text"; ``required``: the cell may not be empty."""
 
     kind: str
     values: tuple = ()
-    values_of: Callable[[], tuple] | None = None
     lo: float = -math.inf
     hi: float = math.inf
     lo_open: bool = False
     required: bool = False
 
-    def choices(self) -> tuple:
-        return self.values_of() if self.values_of is not None else self.values
-
-    def allowed(self) -> str:
+    def allowed(self, machines: tuple[str, ...] = ()) -> str:
+        """What the column takes (``machines``: the data root's, for a "machine" column)."""
         if self.kind == "enum":
-            choices = self.choices()
-            return ("one of " + ", ".join(choices) if choices else
+            return "one of " + ", ".join(self.values)
+        if self.kind == "machine":
+            return ("one of " + ", ".join(machines) if machines else
                     "a machine of the data root (its geometries/ holds none: EXPSIM_DATA names the root)")
         if self.kind == "text":
             return "text"
@@ -79,7 +70,7 @@ class Col:
 
 def _id(required: bool = True) -> dict[str, Col]:
     """The columns that name a test series and a speed."""
-    return {"machine": Col("enum", values_of=_machines, required=required),
+    return {"machine": Col("machine", required=required),
             "inlet": Col("enum", INLETS, required=required),
             "fluid": Col("fluid", required=required),
             "p_supply_bar": Col("number", lo=P_BAR[0], hi=P_BAR[1], lo_open=True, required=required),
@@ -204,11 +195,15 @@ def check_rows(table: str, file: str, rows: list[dict], lines: list[int], header
                          "the columns " + ",".join(spec.columns) + " among them (lacking " + ", ".join(missing) + ")")
     if len(rows) < spec.min_rows:
         raise InputError(f"{file}", "no rows", f"at least {spec.min_rows} row(s) under its header")
+    from ..machine import builtin_machines
+
+    machines = tuple(builtin_machines())  # once per table, not per cell
     seen: dict[tuple, int] = {}
     for r, line in zip(rows, lines):
         for c, col in spec.columns.items():
-            if _bad(col, r.get(c)):
-                raise InputError(f"{file} line {line}: {c}", "empty" if r.get(c) is None else r.get(c), col.allowed())
+            if _bad(col, r.get(c), machines):
+                raise InputError(f"{file} line {line}: {c}", "empty" if r.get(c) is None else r.get(c),
+                                 col.allowed(machines))
         for rule in spec.rules:
             hit = rule(r)
             if hit is not None:
@@ -220,11 +215,13 @@ def check_rows(table: str, file: str, rows: list[dict], lines: list[int], header
         seen[k] = line
 
 
-def _bad(col: Col, v) -> bool:
+def _bad(col: Col, v, machines: tuple[str, ...]) -> bool:
     if v is None:
         return col.required
     if col.kind == "enum":
-        return v not in col.choices()
+        return v not in col.values
+    if col.kind == "machine":
+        return v not in machines
     if col.kind == "text":
         return not isinstance(v, str)
     if col.kind == "fluid":
