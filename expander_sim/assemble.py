@@ -29,6 +29,7 @@ from .machine.builders import BUILDERS
 from .machine.builders.counterflow import ExhaustTimedPoint
 from .machine.sampled import inlet_timing
 from .solver.kernel import MachineArrays
+from .solver.steps import event_angles
 
 LOSS_NAMES = ("heat", "condensation", "leakage", "friction")
 WALL_MODES = (None, "fixed", "balance")
@@ -116,11 +117,12 @@ def build_arrays(sm: SampledMachine, omega: float, reservoirs: dict[str, dict], 
             supply.append(j)
         if b == node.get("exhaust"):
             exhaust.append(j)
+    CA = np.ascontiguousarray(np.array(rows).reshape(len(rows), -1))
     mach = MachineArrays(
         cycle=float(sm.cycle_rad), omega=float(omega),
         V=_kernel_array(sm.V), dV=_kernel_array(sm.dV), A_wall=_kernel_array(sm.A_wall),
         path_a=np.array(pa, dtype=np.int64), path_b=np.array(pb, dtype=np.int64),
-        CA=np.ascontiguousarray(np.array(rows).reshape(len(rows), -1)),
+        CA=CA, events=event_angles(CA, float(sm.cycle_rad)),
         res_p=np.array([reservoirs[r]["p"] for r in names]),
         res_h=np.array([reservoirs[r]["h"] for r in names]),
         res_s=np.array([reservoirs[r]["s"] for r in names]),

@@ -12,6 +12,7 @@ import numpy as np
 
 from expander_sim.losses.wall import N_PAR
 from expander_sim.solver.kernel import MachineArrays
+from expander_sim.solver.steps import event_angles
 
 Grid = float | np.ndarray
 
@@ -53,12 +54,13 @@ def machine_arrays(*, n_ch: int = 1, n_grid: int | None = None, cycle: float = 2
     n = _n_grid(n_grid, V, dV, A_wall, CA)
     n_res = len(res_p)
     par = np.zeros((n_ch, N_PAR)) if heat_par is None else _grid(heat_par, n_ch, N_PAR)
+    CA = _grid(0.0 if CA is None else CA, len(paths), n)
     return MachineArrays(
         cycle=float(cycle), omega=float(omega),
         V=_grid(V, n_ch, n), dV=_grid(dV, n_ch, n), A_wall=_grid(A_wall, n_ch, n),
         path_a=np.array([a for a, _ in paths], dtype=np.int64),
         path_b=np.array([b for _, b in paths], dtype=np.int64),
-        CA=_grid(0.0 if CA is None else CA, len(paths), n),
+        CA=CA, events=event_angles(CA, float(cycle)),
         res_p=np.array(res_p, dtype=float),
         res_h=np.zeros(n_res) if res_h is None else np.array(res_h, dtype=float),
         res_s=np.zeros(n_res) if res_s is None else np.array(res_s, dtype=float),

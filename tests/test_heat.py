@@ -280,13 +280,16 @@ def test_condensate_conserved_through_condensation_and_reevaporation():
     rho0, u0 = float(np.asarray(st["rho"])), float(np.asarray(st["u"]))
     m0 = rho0 * V_max
     y0 = np.array([m0, m0 * u0, 0.0])
-    res = solve_cycles(fl.table, mach, y0, [], [], 1.0, rho0, abs(u0) + 1e5,
-                       SolverSettings(rtol=1e-8, max_cycles=1), traces=False)
+    settings = SolverSettings(rtol=1e-8, max_cycles=1)
+    res = solve_cycles(fl.table, mach, y0, [], [], 1.0, rho0, abs(u0) + 1e5, settings, traces=False)
     y = res.y_end
     film_peak = res.film_max_kg[0]
     assert film_peak > 0.01 * m0, "the film must grow while compressed"
     assert y[2] < 0.05 * film_peak, "the film must re-evaporate during the re-expansion"
-    assert y[2] >= 0.0
+    # the boil-off rate -> m / tau_e keeps the film >= 0 in exact arithmetic; a Runge-Kutta step of that decay
+    # lands on zero within the film's absolute tolerance (a few 1e-18 kg below it at 4 degree steps)
+    film_atol = settings.atol_scale * settings.rtol * rho0 * V.max()
+    assert y[2] >= -film_atol
     assert y[0] + y[2] == pytest.approx(m0, rel=1e-12)
     # energy: heat from the wall - boundary work = change of gas energy + enthalpy put into the film
     work, heat, film_h = y[3], y[4], y[5]

@@ -21,6 +21,7 @@ import pytest
 from expander_sim.fluids import get_fluid
 from expander_sim.losses.wall import N_PAR
 from expander_sim.solver.driver import SolverSettings, solve_cycles
+from expander_sim.solver.steps import event_angles
 from factories import machine_arrays, piston_machine
 
 CP = pytest.importorskip("CoolProp.CoolProp", reason="CoolProp is a declared dependency")
@@ -143,6 +144,44 @@ def test_halving_tolerance_changes_work_by_less_than_0p1_percent():
         r = solve_cycles(fl.table, mach, y0, [0], [1], dh, rho, abs(h) + dh, s, traces=False)
         works.append(r.work_J)
     assert abs(works[1] / works[0] - 1) < 1e-3
+
+
+def test_event_angles_are_the_closed_nodes_beside_an_open_cell():
+    n = 360
+    row = np.zeros(n)
+    row[10:21] = 1.0                      # open from node 10 to node 20: linear from node 9 to node 21
+    wrap = np.zeros(n)
+    wrap[-3:], wrap[:2] = 1.0, 1.0        # open across the cycle's end
+    CA = np.vstack([row, wrap, np.ones(n), np.zeros(n)])  # and a leak always open, a path always shut
+    deg = np.degrees(event_angles(CA, 2 * math.pi))
+    assert deg.tolist() == pytest.approx([2.0, 9.0, 21.0, 356.0])
+    assert event_angles(np.ones((2, n)), 2 * math.pi).size == 0
+
+
+def test_a_valve_event_shorter_than_the_largest_step_is_not_stepped_over():
+    """A rigid tank fed through a valve open for one degree (a cosine lift over 100-101 deg): with 30 degree steps allowed the
+    steps land on the event's ends (solver.steps.event_angles) and admit what 0.25 degree steps do; with the
+    landing switched off the steps' stages fall on both sides of it and nothing is admitted."""
+    fl = get_fluid("nitrogen")
+    n = 14400
+    deg = np.arange(n) * 360.0 / n
+    CA = np.where((deg >= 100.0) & (deg <= 101.0), 2e-6 * (1.0 - np.cos(2 * math.pi * (deg - 100.0))), 0.0)
+    sup, tank = fl.state_pT(5e5, 300.0), fl.state_pT(1e5, 300.0)
+    f = lambda d: float(np.asarray(d))  # noqa: E731 - the fluid returns 0-d arrays
+    mach = machine_arrays(V=1e-5, paths=[(1, 0)], CA=CA[None, :], res_p=[5e5], res_h=[f(sup["h"])],
+                          res_s=[f(sup["s"])])
+    y0 = np.array([f(tank["rho"]) * 1e-5, f(tank["rho"]) * 1e-5 * f(tank["u"]), 0.0])
+
+    def admitted(m, max_step_deg):
+        res = solve_cycles(fl.table, m, y0, [0], [], 1.0, f(sup["rho"]), abs(f(sup["h"])),
+                           SolverSettings(max_step_deg=max_step_deg, max_cycles=1), traces=False)
+        return res.m_in_kg
+
+    fine = admitted(mach, 0.25)
+    assert fine > 0.01 * y0[0], "the test's valve must admit a fair share of the tank's mass"
+    # the same within the steps' tolerance on the state they control, the tank's mass (not the admitted mass)
+    assert admitted(mach, 30.0) == pytest.approx(fine, abs=2 * SolverSettings().rtol * y0[0])
+    assert admitted(mach._replace(events=np.zeros(0)), 30.0) == 0.0
 
 
 def test_traces_integral_equals_reported_work():

@@ -29,7 +29,7 @@ class SolverSettings:
     rtol_stiff: float = 3e-5    # the same for the 4th-order Rosenbrock steps (1e-4 left cycle-to-cycle noise of
     #                             ~1 % in the work of a 5 bar, 100 rpm uni-flow case and kept it from converging)
     atol_scale: float = 1e-3    # absolute tolerance as a fraction of rtol * reference mass / energy
-    max_step_deg: float = 2.0   # largest step [shaft deg]; keeps short valve events from being stepped over
+    max_step_deg: float = 4.0   # largest step [shaft deg]; the steps land on every valve event (solver.steps.event_angles)
     max_cycles: int = 200
     tol_cycle: float = 1e-4     # relative change of cycle work and mass flow between cycles
     tol_mass: float = 1e-5      # |m_in - m_out| / m_in over the converged cycle

@@ -77,7 +77,7 @@ def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out,
         if n_rhs > max_rhs * min(1.0, (theta - theta0) / mach.cycle + _BUDGET_SLACK):
             status = 3
             break
-        h, landed = _next_h(h_prop, max_step, theta, theta_end, mach.cycle)
+        h, landed = _next_h(h_prop, max_step, theta, theta_end, mach.cycle, mach.events)
         for i in range(ny):
             yt[i] = y[i] + h * _A21 * k1[i]
         rhs(tab, mach, theta + _C2 * h, yt, k2, st, flows, nodes)

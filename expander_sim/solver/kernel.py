@@ -52,6 +52,9 @@ class MachineArrays(NamedTuple):
     # the angle one integration covers [rad]: 0 = the cycle; cycle / n for a machine whose n chambers repeat
     # every cycle / n (solver/symmetry.py: the steady state from one window and a relabelling)
     span: float = 0.0
+    # angles [rad] in [0, cycle), sorted, where a path opens or closes (solver.steps.event_angles): the steps
+    # land on them. Empty: none (the steps are then bounded by the largest step only)
+    events: np.ndarray = np.zeros(0)
 
 
 # Below this relative pressure difference the orifice flow is linearised in dp. The isentropic mass flux

@@ -46,7 +46,8 @@ def _stand_in(cls, ranks: dict) -> tuple:
 def _tables() -> tuple:
     tab = _stand_in(FluidTable, _RANKS)
     mach = _stand_in(MachineArrays, {"V": 2, "dV": 2, "A_wall": 2, "path_a": 1, "path_b": 1, "CA": 2,
-                                     "res_p": 1, "res_h": 1, "res_s": 1, "heat_model": 1, "heat_par": 2})
+                                     "res_p": 1, "res_h": 1, "res_s": 1, "heat_model": 1, "heat_par": 2,
+                                     "events": 1})
     return tab, mach
 
 

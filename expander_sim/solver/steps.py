@@ -90,13 +90,49 @@ def _track_peak(st, p_max):
             p_max[i] = st[i, COL_P]
 
 
+# an event this close ahead of the step's start [fraction of the cycle] is the one just landed on (round-off)
+EVENT_TOL = 1e-9
+
+
+def event_angles(CA: np.ndarray, cycle: float) -> np.ndarray:
+    """The angles [rad], sorted in [0, cycle), where a flow path opens or closes: the grid nodes at which a row
+    of the effective areas ``CA`` (n_paths, n_grid; linear between the nodes of a periodic grid over ``cycle``)
+    is zero beside an open cell. The steps land on them (:func:`_next_h`), so that no step straddles a valve
+    event: one shorter than a step could otherwise fall between the stages and never be seen, and a kink in
+    the flow inside a step costs rejected trials."""
+    closed = np.asarray(CA) <= 0.0
+    if closed.ndim != 2 or closed.shape[1] == 0:
+        return np.zeros(0)
+    edge = closed & ~(np.roll(closed, -1, axis=1) & np.roll(closed, 1, axis=1))
+    return np.flatnonzero(edge.any(axis=0)) * (cycle / closed.shape[1])
+
+
 @njit(cache=True, inline="always")
-def _next_h(h_prop, max_step, theta, theta_end, cycle):
-    """The step to try: the proposal, capped at ``max_step`` and cut to land on the cycle end."""
+def _next_h(h_prop, max_step, theta, theta_end, cycle, events):
+    """The step to try: the proposal, capped at ``max_step`` and cut to land on the next valve event
+    (``events``, :func:`event_angles`) or the cycle end; and whether it was cut to land."""
     h = h_prop if h_prop < max_step else max_step
+    landed = False
+    ne = events.shape[0]
+    if ne > 0:
+        t = theta % cycle
+        base = theta - t
+        tol = EVENT_TOL * cycle
+        nxt = 0.0
+        found = False
+        for turn in range(2):  # this cycle's events ahead, then the next cycle's
+            for i in range(ne):
+                e = base + turn * cycle + events[i]
+                if e > theta + tol:
+                    nxt, found = e, True
+                    break
+            if found:
+                break
+        if found and nxt <= theta + h + tol:
+            h, landed = nxt - theta, True
     if theta + h >= theta_end - 1e-12 * cycle:
         return theta_end - theta, True
-    return h, False
+    return h, landed
 
 
 @njit(cache=True, inline="always")

@@ -156,7 +156,7 @@ def integrate_cycle_stiff(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, 
         if n_rhs > max_rhs:
             status = 3
             break
-        h, landed = _next_h(h_prop, max_step, theta, theta_end, mach.cycle)
+        h, landed = _next_h(h_prop, max_step, theta, theta_end, mach.cycle, mach.events)
         if need_jac:
             for j in range(n_ctrl):
                 if not live[j]:
