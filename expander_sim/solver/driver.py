@@ -226,22 +226,33 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         # (a chamber of 1e-12 cc on a port) would otherwise step for minutes
         left = settings.max_rhs - total_rhs
         cap = left if stiff else min(allowed, left)
-        with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"), \
-                interruptible():
-            y_end, h_new, n_steps, n_rej, n_rhs, status = integrate(
-                tab, m_run, 0.0, y, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
-                out_st, out_flow, film_max, p_max, cap)
-        total_rhs += n_rhs
-        if first_cycle:
-            first_rhs += n_rhs
-        if status == 3 and cap == left:
-            raise SolverError(f"the cycles took more than {settings.max_rhs:.3g} right-hand sides ({turns:.3g} cycles "
-                              "done): the machine's time scales are too far apart for this solver (a chamber tiny "
-                              "against its ports?); SolverSettings.max_rhs is the budget")
-        if status == 3:  # too stiff for explicit steps: redo this cycle linearly implicit
+        y_end, theta_at, j_at, n_steps = y, 0.0, 0, 0
+        while True:
+            with compile_notice(integrate, "the stiff cycle kernel" if stiff else "the cycle kernel"), \
+                    interruptible():
+                y_end, h_new, steps, n_rej, n_rhs, status, theta_at, j_at = integrate(
+                    tab, m_run, 0.0, y_end, rtol, scale_abs * (rtol / settings.rtol), h, max_step, n_out, final,
+                    out_st, out_flow, film_max, p_max, cap, theta_at, j_at)
+            total_rhs += n_rhs
+            n_steps += steps
+            if first_cycle:
+                first_rhs += n_rhs
+            if status == 3 and cap == left:
+                raise SolverError(f"the cycles took more than {settings.max_rhs:.3g} right-hand sides ({turns:.3g} "
+                                  "cycles done): the machine's time scales are too far apart for this solver (a "
+                                  "chamber tiny against its ports?); SolverSettings.max_rhs is the budget")
+            if status != 3 or stiff:
+                break
+            # too stiff for explicit steps: the rest of this cycle linearly implicit, from where the explicit steps
+            # stopped (those steps met the same tolerance: redoing them would only repeat them), and every cycle
+            # after it (the cycle map is another integrator's: Anderson's history restarts)
             stiff = True
             anderson.reset()
-            continue
+            integrate = integrate_cycle_stiff
+            rtol = settings.rtol_stiff * tighten
+            h = h_new
+            left = settings.max_rhs - total_rhs
+            cap = left
         h = h_new
         turns += share
         windows += 1
@@ -362,7 +373,7 @@ def _left_table(tab, integrate, args: tuple, budget: int) -> str:
     args = args[:-1] + (n_out,)
     n, k = mach.V.shape[0], mach.CA.shape[0]
     out_st = np.zeros((n_out, n, N_COL))
-    integrate(*args, True, out_st, np.zeros((n_out, k)), np.zeros(n), np.zeros(n), budget)
+    integrate(*args, True, out_st, np.zeros((n_out, k)), np.zeros(n), np.zeros(n), budget, 0.0, 0)
     rows = np.flatnonzero(out_st[:, :, COL_P].min(axis=1) > 0.0)  # rows past the failure stay unrecorded
     where = (f"the table covers {tab.p_lo / 1e5:.4g} to {tab.p_hi / 1e5:.4g} bar, up to {tab.T_max:.4g} K, "
              "vapour and wet states")

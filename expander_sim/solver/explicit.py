@@ -29,8 +29,10 @@ _BUDGET_SLACK = 0.03  # fraction of the cycle's right-hand-side budget allowed a
 
 @njit(cache=True)
 def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out, record,
-                    out_st, out_flow, film_max, p_max, max_rhs):
-    """Integrate one machine cycle from ``theta0`` with Dormand-Prince 5(4).
+                    out_st, out_flow, film_max, p_max, max_rhs, theta_from, j_from):
+    """Integrate one machine cycle from ``theta0`` with Dormand-Prince 5(4), starting at ``theta_from`` (the
+    cycle start ``theta0``, or where another integrator stopped part-way: ``y0`` is then its state there and
+    ``j_from`` the next output index to record).
 
     ``scale_abs`` holds the absolute tolerance of each controlled state (chamber mass, energy, film).
     With ``record``, chamber states at ``n_out`` equally spaced angles are written to ``out_st``
@@ -39,10 +41,12 @@ def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out,
     ``film_max`` (n_ch,) is raised to the largest film mass met at the accepted steps, ``p_max`` (n_ch,)
     to the largest chamber pressure at the cycle start and the accepted steps' ends (:func:`_track_peak`).
 
-    Returns ``(y_end, h_last, n_steps, n_rejected, n_rhs, status)``; ``status`` is 0 when every state
-    stayed inside the property table, 1 when a state left it, 2 when the step size collapsed, 3 when
-    more than ``max_rhs`` right-hand sides were needed, or more than its running share of them
-    (``max_rhs`` x (the fraction of the cycle done + 0.1)) part-way (the driver then switches to the stiff method).
+    Returns ``(y_end, h_last, n_steps, n_rejected, n_rhs, status, theta_end, j_out)``; ``status`` is 0 when
+    every state stayed inside the property table, 1 when a state left it, 2 when the step size collapsed, 3
+    when more than ``max_rhs`` right-hand sides were needed, or more than its running share of them
+    (``max_rhs`` x (the fraction of the cycle done + 0.03)) part-way: the driver then goes on with the stiff
+    method from ``theta_end``, the angle the steps reached, where ``y_end`` is the state (the cycle end
+    otherwise), and ``j_out`` the next output index.
     """
     n = mach.V.shape[0]
     k = mach.CA.shape[0]
@@ -62,9 +66,10 @@ def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out,
     ynew = np.empty(ny)
     err = np.empty(ny)
     y = y0.copy()
-    theta = theta0
+    theta = theta_from
     theta_end, d_out, h_min = _cycle_span(mach, theta0, n_out)
-    n_steps = n_rej = j_out = 0
+    n_steps = n_rej = 0
+    j_out = j_from
     status = _start(tab, mach, theta, y, k1, st, flows, nodes, p_max)
     n_rhs = 1
     h_prop = h0
@@ -119,4 +124,4 @@ def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out,
             if h_prop < h_min:
                 status = 1 if oob else 2
                 break
-    return y, h_prop, n_steps, n_rej, n_rhs, status
+    return y, h_prop, n_steps, n_rej, n_rhs, status, theta, j_out

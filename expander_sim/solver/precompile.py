@@ -55,7 +55,7 @@ def cycle_signature() -> tuple:
     """Numba argument types of the driver's ``integrate_cycle`` / ``integrate_cycle_stiff`` call."""
     tab, mach = _tables()
     a1, a2, a3 = np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1, 1))
-    args = (tab, mach, 0.0, a1, 0.0, a1, np.float64(0.0), np.float64(0.0), 1, False, a3, a2, a1, a1, 1)
+    args = (tab, mach, 0.0, a1, 0.0, a1, np.float64(0.0), np.float64(0.0), 1, False, a3, a2, a1, a1, 1, 0.0, 0)
     return tuple(typeof(a) for a in args)
 
 

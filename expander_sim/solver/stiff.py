@@ -102,7 +102,7 @@ def _keep_parts(st, flows, nodes, st_to, flows_to, nodes_to):
 
 @njit(cache=True)
 def integrate_cycle_stiff(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out, record,
-                          out_st, out_flow, film_max, p_max, max_rhs):
+                          out_st, out_flow, film_max, p_max, max_rhs, theta_from, j_from):
     """Integrate one machine cycle with the Kaps-Rentrop 4(3) Rosenbrock method.
 
     Same arguments and returns as :func:`integrate_cycle`. For a chamber that sits on a wide-open port
@@ -143,9 +143,10 @@ def integrate_cycle_stiff(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, 
     flows0 = np.empty(k)
     nodes0 = np.empty_like(nodes)
     y = y0.copy()
-    theta = theta0
+    theta = theta_from
     theta_end, d_out, h_min = _cycle_span(mach, theta0, n_out)
-    n_steps = n_rej = j_out = 0
+    n_steps = n_rej = 0
+    j_out = j_from
     status = _start(tab, mach, theta, y, F0, st, flows, nodes, p_max)
     _keep_parts(st, flows, nodes, st0, flows0, nodes0)
     n_rhs = 1
@@ -233,4 +234,4 @@ def integrate_cycle_stiff(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, 
             if h_prop < h_min:
                 status = 1 if oob else 2
                 break
-    return y, h_prop, n_steps, n_rej, n_rhs, status
+    return y, h_prop, n_steps, n_rej, n_rhs, status, theta, j_out
