@@ -189,3 +189,32 @@ def test_a_wall_change_while_recording_after_a_settling_again_never_loosens_the_
     assert state["changes"] == 3 and res.converged
     assert max(r for r, _ in seen) <= st.rtol  # never looser than the settings' own tolerance
     assert max(r for r, final in seen if final) <= st.rtol / 10 * (1 + 1e-12)  # recorded cycles: always tightened
+
+
+def test_a_cycle_too_stiff_for_explicit_steps_goes_on_linearly_implicit_from_where_they_stopped(monkeypatch):
+    """A loss-free uni-flow on nitrogen at 600 rpm overruns the explicit budget part-way through its first cycle
+    (its cylinder on the wide-open exhaust ports): the Rosenbrock steps take over at the angle the explicit steps
+    reached, not at the cycle start again, and the cycle still balances to round-off and gives the answer of a
+    run that is linearly implicit throughout (within the solver's tolerances)."""
+    from expander_sim.solver import driver
+
+    real = driver.integrate_cycle_stiff
+    starts = []
+
+    class Spy:  # a dispatcher stand-in (compile_notice asks for its overloads)
+        overloads = real.overloads
+
+        def __call__(self, *args):
+            starts.append(args[15])  # theta_from
+            return real(*args)
+
+    kw = dict(geometry="uniflow", inlet="solenoid", fluid="nitrogen", p_supply=10e5, rpm=600.0, losses="none")
+    monkeypatch.setattr(driver, "integrate_cycle_stiff", Spy())
+    auto = api.run_case(**kw)
+    assert auto.solver_method == "stiff"
+    assert 0.0 < starts[0] < 2 * math.pi, "the first linearly implicit steps start part-way through the cycle"
+    assert all(t == 0.0 for t in starts[1:])
+    assert abs(auto.conservation_mass_rel) < 1e-9 and abs(auto.conservation_energy_rel) < 1e-9
+    implicit = api.run_case(**kw, settings=SolverSettings(method="stiff"))
+    assert auto.torque_indicated_Nm == pytest.approx(implicit.torque_indicated_Nm, rel=1e-4)
+    assert auto.mass_flow_kg_s == pytest.approx(implicit.mass_flow_kg_s, rel=1e-4)
