@@ -441,11 +441,14 @@ def convergence_reason(figs: dict, settings: SolverSettings, settled: bool, cycl
 
 class _Anderson:
     """Anderson acceleration (Walker & Ni, SIAM J. Numer. Anal. 49(4), 2011, 1715-1735) of the fixed
-    point x = F(x) of the cycle map on the chamber states, depth 2, on states scaled by ``ref``. Each
+    point x = F(x) of the cycle map on the chamber states, depth 3, on states scaled by ``ref``. Each
     proposal is only a better starting state for the next cycle: convergence is still judged on the
     figures of real cycles."""
 
-    def __init__(self, ref: np.ndarray, lay: Layout, depth: int = 2):
+    # depth 3 rather than 2: over 288 cases (every machine, both fluids, 100-4000 rpm, 3-20 bar, with and without
+    # losses) 5.7 % fewer cycles and 4.5 % fewer right-hand sides (depths 4 and 5: no better than 2); on the 66
+    # validation points the same to 0.1 % (twenty-third session)
+    def __init__(self, ref: np.ndarray, lay: Layout, depth: int = 3):
         self.ref = ref
         self.lay = lay
         self.depth = depth
