@@ -142,10 +142,11 @@ def _with_leak_paths(sm: SampledMachine, values: dict[str, float]) -> tuple[Samp
 
 
 def _wall_rows(enabled: frozenset[str], model_name: str, fl: Fluid, sm: SampledMachine, T_w: float,
-               values: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+               values: dict[str, float], A_adiabatic: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     if not enabled & {"heat", "condensation"}:
         return np.zeros(sm.n_ch, dtype=np.int64), np.zeros((sm.n_ch, N_PAR))
     hp = {HEAT_PARAMS[k]: values[k] for k in HEAT_PARAMS if k in values}
+    hp["A_adiabatic"] = A_adiabatic
     mult = hp.pop("multiplier", 1.0)
     if "heat" not in enabled:
         mult = 0.0  # condensation alone: no convective term
@@ -214,7 +215,8 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     elif T_wall is not None:
         T_wall = WALL_PARAMS["T_wall"].check("T-wall", T_wall)
     try:
-        hm, hpar = _wall_rows(enabled, model_name, fl, sm, T_w, values)
+        hm, hpar = _wall_rows(enabled, model_name, fl, sm, T_w, values,
+                              BUILDERS[spec.type].adiabatic_wall_area(spec, sm.info))
     except InputError as e:
         if e.field != "heat-model":
             raise

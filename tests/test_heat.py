@@ -377,3 +377,67 @@ def test_the_constant_model_takes_its_coefficient_from_the_machine_file(tmp_path
         heat[h] = run_case(**kw).heat_to_wall_J
     # a wall hotter than the gas heats it, the more so the larger h
     assert heat[300.0] < 0.0 and heat[600.0] < heat[300.0]
+
+
+# ------------------------------------------------------------------------------------ the Wankel's rotor flank
+def test_an_adiabatic_part_of_the_wall_takes_its_share_of_the_exchange_and_not_of_the_length_scale():
+    """Heat and condensation are linear in the exchanging area A_wall - A_adiabatic; the correlation's hydraulic
+    diameter 4V/A stays the whole wetted area's, so h itself is unchanged."""
+    fl = get_fluid("steam")
+    A, a = 1.7e-3, 0.6e-3
+    m, par = pack_wall_params("wankel", fl, INFO_WANKEL, 400.0, 1.0)
+    _, par_a = pack_wall_params("wankel", fl, INFO_WANKEL, 400.0, 1.0, A_adiabatic=a)
+    assert par_a[W.P_A_ADIA] == a and par[W.P_A_ADIA] == 0.0
+    for p, T, x, h in ((10e5, 453.0, -1.0, 2.78e6),      # condensing on the 400 K housing
+                       (1.2e5, 420.0, -1.0, 2.76e6)):    # dry, the gas hotter than the wall
+        rho = p / (461.5 * T)
+        q, mc, _, _ = W.wall_exchange(m, par, p, T, x, h, rho, 4e-6, A, 62.8, 0.0)
+        q_a, mc_a, _, _ = W.wall_exchange(m, par_a, p, T, x, h, rho, 4e-6, A, 62.8, 0.0)
+        assert q != 0.0
+        assert q_a == pytest.approx(q * (A - a) / A, rel=1e-12)
+        assert mc_a == pytest.approx(mc * (A - a) / A, rel=1e-12, abs=1e-30)
+    # a film boiling off: the boil-off rate is limited by the film (not linear in the area), and less for less area
+    q, mc, _, _ = W.wall_exchange(m, par, 1.2e5, 380.0, 0.97, 2.62e6, 0.7, 4e-6, A, 62.8, 1e-7)
+    q_a, mc_a, _, _ = W.wall_exchange(m, par_a, 1.2e5, 380.0, 0.97, 2.62e6, 0.7, 4e-6, A, 62.8, 1e-7)
+    assert 0.0 < q_a < q and mc < mc_a < 0.0
+    assert W.convective_h(m, par_a, 10e5, 453.0, 2.6, 4e-6, A, 62.8) == W.convective_h(m, par, 10e5, 453.0, 2.6,
+                                                                                       4e-6, A, 62.8)
+    with pytest.raises(InputError, match="A_adiabatic"):
+        pack_wall_params("wankel", fl, INFO_WANKEL, 400.0, 1.0, A_adiabatic=-1e-4)
+
+
+def test_the_wankel_rotor_flank_is_adiabatic_where_its_file_says_so(tmp_path, monkeypatch):
+    """losses.rotor_flank = "adiabatic": each chamber's flank (its arc x the rotor width, the part of
+    chamber_wall_area that is not housing) exchanges nothing; the cycle still balances, less heat goes to the wall,
+    and a value other than wall / adiabatic is refused naming the key."""
+    from factories import data_root_copy
+
+    from expander_sim.api import run_case
+    from expander_sim.assemble import assemble
+    from expander_sim.geometry import wankel as wk
+
+    kw = dict(geometry="wankel", inlet="port", fluid="steam", p_supply=10e5, rpm=600.0, T_wall=400.0)
+    wall = run_case(**kw)
+    root = data_root_copy(tmp_path, monkeypatch, {"geometries/wankel.toml": (
+        'heat_model = "wankel"', 'heat_model = "wankel"\nrotor_flank = "adiabatic"')})
+    case = assemble(**kw)
+    i = case.sm.info
+    e, R, B = i.eccentricity_m, i.generating_radius_m, i.rotor_width_m
+    th = np.linspace(0.0, 6 * math.pi, 7)
+    housing = np.array([B * (wk.housing_arc(wk.trailing_apex_beta(t, 0) + 2 * math.pi / 3, e, R)
+                             - wk.housing_arc(wk.trailing_apex_beta(t, 0), e, R))
+                        + 2 * wk.chamber_volume(t, 0, e, R, B) / B for t in th])
+    flank = wk.chamber_wall_area(th, 0, e, R, B) - housing
+    assert np.allclose(case.mach.heat_par[:, W.P_A_ADIA], flank[0]) and np.allclose(flank, flank[0])
+    adiabatic = run_case(**kw)
+    assert adiabatic.converged
+    assert abs(adiabatic.conservation_energy_rel) < 1e-9
+    assert abs(adiabatic.heat_to_wall_J) < abs(wall.heat_to_wall_J)
+    f = root / "geometries" / "wankel.toml"
+    f.write_text(f.read_text().replace('rotor_flank = "adiabatic"', 'rotor_flank = "cold"'))
+    with pytest.raises(InputError, match="losses.rotor_flank"):
+        run_case(**kw)
+    u = root / "geometries" / "uniflow.toml"  # a piston has no rotor
+    u.write_text(u.read_text().replace('heat_model = "woschni"', 'heat_model = "woschni"\nrotor_flank = "adiabatic"'))
+    with pytest.raises(InputError, match="rotor_flank"):
+        run_case(geometry="uniflow", fluid="steam", rpm=300.0)

@@ -202,6 +202,11 @@ def tdc_shaft_angles(k: int) -> tuple[float, float]:
     return float(a), float(a + 3 * np.pi)
 
 
+def rotor_flank_area(e: float, R: float, B: float) -> float:
+    """Area [m2] of one rotor flank, the rotor's part of a chamber's wall: the envelope flank's arc x B."""
+    return B * flank_arc_length(e, R)
+
+
 def chamber_wall_area(theta, k: int, e: float, R: float, B: float):
     """Gas-wetted area [m2] of chamber k: housing arc x B + rotor flank x B + 2 side faces.
 
@@ -210,7 +215,7 @@ def chamber_wall_area(theta, k: int, e: float, R: float, B: float):
     bt = trailing_apex_beta(theta, k)
     arc = housing_arc(bt + 2 * np.pi / 3, e, R) - housing_arc(bt, e, R)
     V = chamber_volume(theta, k, e, R, B)
-    return B * arc + B * flank_arc_length(e, R) + 2.0 * V / B
+    return B * arc + rotor_flank_area(e, R, B) + 2.0 * V / B
 
 
 def peripheral_port_area(theta, k: int, e: float, R: float, psi_centre: float, length: float,

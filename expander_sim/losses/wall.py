@@ -77,7 +77,11 @@ P_LNP_HI = 24
 P_TSAT = 25     # 6 coefficients: 1 / T_sat = sum c_j ln(p/1bar)^j   [1/K]
 N_FIT = 6
 P_HV = P_TSAT + N_FIT   # 6 coefficients: h_v(p) = sum d_j ln(p/1bar)^j [J/kg]
-N_PAR = P_HV + N_FIT    # 37 columns of the per-chamber parameter row; unused columns are zero
+# the part of the wetted area [m2] that exchanges no heat and takes no film (a Wankel's rotor flank, which soaks at
+# the fluid's temperature with no path to the room): the wall node's exchange is over A_wall - this; the
+# correlation's length scale (4V/A, 6V/A) stays the whole wetted area's
+P_A_ADIA = P_HV + N_FIT
+N_PAR = P_A_ADIA + 1    # 38 columns of the per-chamber parameter row; unused columns are zero
 
 _DH_MIN = 1e4   # [J/kg] floor of the latent enthalpy difference (never reached for water: >= 1.2e6)
 
@@ -136,7 +140,7 @@ def wall_exchange(model, par, p, T, x, h, rho, V, A_wall, omega, m_film):
 
     Parameters: ``model`` [-], ``par`` row of N_PAR floats, chamber pressure p [Pa], temperature T [K],
     quality x [-] (-1 single phase), enthalpy h [J/kg], density rho [kg/m3], volume V [m3], wall area
-    A_wall [m2], shaft speed omega [rad/s], film mass m_film [kg].
+    A_wall [m2] (of which ``par[P_A_ADIA]`` exchanges nothing), shaft speed omega [rad/s], film mass m_film [kg].
 
     Returns ``(Q_gas, mdot_cond, h_cond, h_film)``: heat flow from the wall into the gas [W]; rate at
     which chamber fluid turns into wall film [kg/s] (negative: the film evaporates or drains into the
@@ -149,7 +153,9 @@ def wall_exchange(model, par, p, T, x, h, rho, V, A_wall, omega, m_film):
         return 0.0, 0.0, h, h
     Tw = par[P_TW]
     hconv = convective_h(model, par, p, T, rho, V, A_wall, omega)
-    A = A_wall if A_wall > 0.0 else 0.0
+    A = A_wall - par[P_A_ADIA]
+    if A < 0.0:
+        A = 0.0
     if par[P_COND] < 0.5:
         return hconv * A * (Tw - T), 0.0, h, h
     om = abs(omega) if abs(omega) > 1e-9 else 1e-9

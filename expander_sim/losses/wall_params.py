@@ -125,14 +125,16 @@ def pack_wall_params(model_name: str, fluid, info: MachineInfo, T_wall: float, m
                      V_swept: float | None = None, h_const: float | None = None,
                      constants: dict | None = None, h_cond: float | None = None,
                      h_evap: float | None = None, tau_evap_deg: float | None = None,
-                     tau_drain_deg: float | None = None) -> tuple[int, np.ndarray]:
+                     tau_drain_deg: float | None = None, A_adiabatic: float = 0.0) -> tuple[int, np.ndarray]:
     """Parameter row of one chamber for :func:`expander_sim.losses.wall.wall_exchange`.
 
     ``model_name``: ``none``, ``constant`` (needs ``h_const`` [W/m2/K]), ``woschni``, ``annand``, ``adair``,
     ``wankel`` (:func:`check_model`). ``fluid``: a :class:`~expander_sim.fluids.Fluid`. ``V_min``/``V_swept``
     [m3] of the chamber (Adair only; from the sampled V row). ``T_wall`` [K]; ``multiplier`` [-] on h
     (range 0.3..3, or 0 to switch convection off). ``condensation``: None = by fluid (water only).
-    ``constants`` overrides MODEL_CONSTANTS defaults, e.g. ``{"a": 0.6}``. Out-of-range values raise
+    ``constants`` overrides MODEL_CONSTANTS defaults, e.g. ``{"a": 0.6}``. ``A_adiabatic`` [m2]: the part of
+    the chamber's wetted area that exchanges nothing (the Wankel's rotor flank, machine file
+    ``losses.rotor_flank = "adiabatic"``; :data:`expander_sim.losses.wall.P_A_ADIA`). Out-of-range values raise
     InputError. Returns ``(model_int, par)`` with ``par.shape == (N_PAR,)``.
     """
     name = check_model(model_name, info)
@@ -141,6 +143,7 @@ def pack_wall_params(model_name: str, fluid, info: MachineInfo, T_wall: float, m
     if model == W.MODEL_NONE:
         return model, par
     check_range("T-wall", T_wall, 0.0, unit="K", lo_open=True)
+    par[W.P_A_ADIA] = check_range("A_adiabatic", A_adiabatic, 0.0, unit="m2")
     WALL_PARAMS["multiplier"].check("calibration.heat_multiplier", multiplier, allow_zero=True)
     par[W.P_MULT] = multiplier
     consts = _constants(name, constants)

@@ -149,7 +149,12 @@ def _check_section(label: str, data: dict, section: str, t: str, cal: dict) -> N
 def _check_losses(label: str, data: dict) -> None:
 
     sec = data.get("losses") or {}
-    _unknown(f"{label}: losses", sec, SECTIONS["losses"], "[losses]")
+    t = data.get("type")
+    _unknown(f"{label}: losses", sec, [k for k, key in SECTIONS["losses"].items() if t in key.machines],
+             f"[losses] of a {t} machine")
+    for name, key in SECTIONS["losses"].items():
+        if name != "heat_model" and name in sec:
+            _check_value(f"{label}: losses.{name}", key, sec[name])
     hm = sec.get("heat_model")
     if hm is not None and (not isinstance(hm, str) or hm not in REQUIRES):
         raise InputError(f"{label}: losses.heat_model", hm, "one of " + ", ".join(REQUIRES))

@@ -118,7 +118,11 @@ SECTIONS: dict[str, dict[str, Key | tuple[Key, ...]]] = {
                               choices=("after_tdc", "about_exhaust_tdc")),
     },
     "valves": {"exhaust_dp_fraction": _num("-", 0, 1, machines=("counterflow",))},
-    "losses": {"heat_model": _opt("string")},  # its choices: losses.wall_params.REQUIRES (checked on load)
+    "losses": {"heat_model": _opt("string"),  # its choices: losses.wall_params.REQUIRES (checked on load)
+               # the rotor flank's share of a chamber's wall: the housing's wall node ("wall"), or none ("adiabatic":
+               # the rotor soaks at the fluid's temperature, no path to the room but the bearing)
+               "rotor_flank": Key("string", default="wall", required=False, machines=("wankel",),
+                                  choices=("wall", "adiabatic"))},
     # wall_balance: the keys are losses.wall_balance.WALL_BALANCE_KEYS, their ranges its outer_surface
     "info": {"bore_mm": _num("mm", 0, 1e4, lo_open=True, default=0.0, machines=("user",)),
              "stroke_mm": _num("mm", 0, 1e4, lo_open=True, default=0.0, machines=("user",))},

@@ -28,6 +28,9 @@ from numba import njit
 from ..flow.nozzle import throat_flux_arrays, upstream_state_arrays
 from ..fluids.kernels import ru_core
 from ..jit_options import NO_REFCOUNT
+# Numba keys the disk cache of rhs / rhs_part on this file alone: a change of the wall hook it inlines
+# (losses/wall.py), the nozzle or the property kernels reaches it only when this file changes too (last: the
+# wall area that exchanges nothing, losses.wall.P_A_ADIA); the integrators' files say the same of theirs
 from ..losses.wall import wall_exchange
 from .state import (COL_A_WALL, COL_DV, COL_H, COL_P, COL_RHO, COL_S, COL_T, COL_V, COL_X, i_energy,
                     i_film, i_film_enthalpy, i_heat, i_mass, i_path_enthalpy, i_path_mass, i_work)

@@ -8,6 +8,7 @@ from functools import lru_cache
 import numpy as np
 
 from ...errors import InputError
+from ...geometry.info import MachineInfo
 from ...valves.data import timed_valve_from_params
 from ...valves.timed import timed_valve_CA, valve_events
 from ...valves.timing import TimingTable
@@ -196,6 +197,10 @@ class Builder:
             # check runs once per file content, machine/files.check_once)
             spec.sample(op)
 
+    @staticmethod
+    def adiabatic_wall_area(spec, info: MachineInfo) -> float:
+        """The part [m2] of each chamber's wetted area that exchanges no heat with the wall node (none)."""
+        return 0.0
 
 
 

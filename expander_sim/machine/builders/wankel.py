@@ -71,6 +71,13 @@ class Wankel(Builder):
         return 1080.0
 
     @staticmethod
+    def adiabatic_wall_area(spec, info: MachineInfo) -> float:
+        """The rotor flank's area [m2] where the file's ``losses.rotor_flank`` is "adiabatic", else 0."""
+        if (spec.data.get("losses") or {}).get("rotor_flank", "wall") != "adiabatic":
+            return 0.0
+        return wk.rotor_flank_area(info.eccentricity_m, info.generating_radius_m, info.rotor_width_m)
+
+    @staticmethod
     def sample(spec, op, inlet, theta, cyc) -> SampledMachine:
         g = wankel_geometry(spec)
         e, R, B = g["e"], g["R"], g["B"]
