@@ -105,8 +105,10 @@ def exhaust_enthalpy(res: CycleResult) -> tuple[float | None, str | None]:
     """Mean enthalpy of the net flow into the exhaust [J/kg], or None with the reason when there is no
     such flow: at a low pressure ratio and speed a machine with a high compression ratio recompresses the
     gas it draws back from the exhaust above the supply pressure and pumps it into the supply (it works as
-    a compressor), and a mean exhaust state of a net inflow means nothing."""
-    if res.m_out_kg > 0 and math.isfinite(res.H_out_J):
+    a compressor), and a mean exhaust state of a net inflow means nothing. A net outflow with nothing drawn
+    from the supply is no flow either: over a periodic cycle it is the round-off of the flows out and back
+    (1e-12 kg a cycle on an inlet that never lifts; its sign is chance)."""
+    if res.m_out_kg > 0 and res.m_in_kg > 0 and math.isfinite(res.H_out_J):
         return res.H_out_J / res.m_out_kg, None
     if not (res.m_out_kg < 0 and res.m_in_kg < 0):
         return None, (f"no net flow into the exhaust ({res.m_out_kg:.3g} kg per cycle; {res.m_in_kg:.3g} kg from "

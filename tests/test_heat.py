@@ -287,7 +287,8 @@ def test_condensate_conserved_through_condensation_and_reevaporation():
     assert film_peak > 0.01 * m0, "the film must grow while compressed"
     assert y[2] < 0.05 * film_peak, "the film must re-evaporate during the re-expansion"
     # the boil-off rate -> m / tau_e keeps the film >= 0 in exact arithmetic; a Runge-Kutta step of that decay
-    # lands on zero within the film's absolute tolerance (a few 1e-18 kg below it at 4 degree steps)
+    # lands on zero within the film's absolute tolerance (here 5e-18 kg below it at 4 degree steps; an outside review
+    # saw -7.8e-14 kg on a counter-flow, against its tolerance there)
     film_atol = settings.atol_scale * settings.rtol * rho0 * V.max()
     assert y[2] >= -film_atol
     assert y[0] + y[2] == pytest.approx(m0, rel=1e-12)

@@ -156,16 +156,22 @@ def test_event_angles_are_the_closed_nodes_beside_an_open_cell():
     deg = np.degrees(event_angles(CA, 2 * math.pi))
     assert deg.tolist() == pytest.approx([2.0, 9.0, 21.0, 356.0])
     assert event_angles(np.ones((2, n)), 2 * math.pi).size == 0
+    # a seat leak under the valve (a floor, not zero) is closed too
+    assert np.degrees(event_angles(np.maximum(CA, 1e-6), 2 * math.pi)).tolist() == pytest.approx(deg.tolist())
 
 
-def test_a_valve_event_shorter_than_the_largest_step_is_not_stepped_over():
-    """A rigid tank fed through a valve open for one degree (a cosine lift over 100-101 deg): with 30 degree steps allowed the
-    steps land on the event's ends (solver.steps.event_angles) and admit what 0.25 degree steps do; with the
-    landing switched off the steps' stages fall on both sides of it and nothing is admitted."""
+@pytest.mark.parametrize("floor", [0.0, 1e-6])
+def test_a_valve_event_shorter_than_the_largest_step_is_not_stepped_over(floor):
+    """A rigid tank fed through a valve open for one degree (a cosine lift over 100-101 deg), shut or with a seat
+    leak of 1e-6 of its open area (an outside review: a row that never reaches zero had no events): with 30
+    degree steps allowed the steps land on the event's ends (solver.steps.event_angles) and admit what 0.25
+    degree steps do; with the landing switched off the steps' stages fall on both sides of it and only the leak
+    comes in."""
     fl = get_fluid("nitrogen")
     n = 14400
     deg = np.arange(n) * 360.0 / n
     CA = np.where((deg >= 100.0) & (deg <= 101.0), 2e-6 * (1.0 - np.cos(2 * math.pi * (deg - 100.0))), 0.0)
+    CA = np.maximum(CA, floor * CA.max())
     sup, tank = fl.state_pT(5e5, 300.0), fl.state_pT(1e5, 300.0)
     f = lambda d: float(np.asarray(d))  # noqa: E731 - the fluid returns 0-d arrays
     mach = machine_arrays(V=1e-5, paths=[(1, 0)], CA=CA[None, :], res_p=[5e5], res_h=[f(sup["h"])],
@@ -181,7 +187,7 @@ def test_a_valve_event_shorter_than_the_largest_step_is_not_stepped_over():
     assert fine > 0.01 * y0[0], "the test's valve must admit a fair share of the tank's mass"
     # the same within the steps' tolerance on the state they control, the tank's mass (not the admitted mass)
     assert admitted(mach, 30.0) == pytest.approx(fine, abs=2 * SolverSettings().rtol * y0[0])
-    assert admitted(mach._replace(events=np.zeros(0)), 30.0) == 0.0
+    assert admitted(mach._replace(events=np.zeros(0)), 30.0) < 1e-3 * fine
 
 
 def test_traces_integral_equals_reported_work():

@@ -76,9 +76,9 @@ def integrate_cycle(tab, mach, theta0, y0, rtol, scale_abs, h0, max_step, n_out,
     oob = False
     while theta < theta_end - 1e-12 * mach.cycle:
         # the budget is judged as it is spent, not only at the cycle's end: a cycle that has used more than
-        # its share up to here plus a tenth of the cycle in hand will not come in under it, and the driver's
-        # stiff redo of the cycle starts from the same state whenever the switch is made (the explicit
-        # attempt is discarded), so switching early only saves the rest of the doomed attempt
+        # its share up to here plus 3 % of the cycle in hand will not come in under it, and the driver goes on
+        # from here with the stiff method (the steps taken so far are kept), so switching early only saves
+        # explicit steps that would be bound by stability
         if n_rhs > max_rhs * min(1.0, (theta - theta0) / mach.cycle + _BUDGET_SLACK):
             status = 3
             break

@@ -93,18 +93,28 @@ def _track_peak(st, p_max):
 # an event this close ahead of the step's start [fraction of the cycle] is the one just landed on (round-off)
 EVENT_TOL = 1e-9
 
+# a node within this share of its row's range above the row's least value is closed: a valve whose closed area
+# is a seat leak (a floor, not zero: the row's least value exactly, np.maximum(CA, leak)) opens and closes as one
+# that shuts. Round-off only: at 1e-3 the events of a cosine window moved half a degree into it, and a loss-free
+# PDSim piston's torque by 0.1 %
+EVENT_FLOOR = 1e-9
+
 
 def event_angles(CA: np.ndarray, cycle: float) -> np.ndarray:
     """The angles [rad], sorted in [0, cycle), where a flow path opens or closes: the grid nodes at which a row
     of the effective areas ``CA`` (n_paths, n_grid; linear between the nodes of a periodic grid over ``cycle``)
-    is zero beside an open cell. The steps land on them (:func:`_next_h`), so that no step straddles a valve
-    event: one shorter than a step could otherwise fall between the stages and never be seen, and a kink in
-    the flow inside a step costs rejected trials."""
-    closed = np.asarray(CA) <= 0.0
-    if closed.ndim != 2 or closed.shape[1] == 0:
+    is closed beside an open cell, closed meaning at its row's least value (to :data:`EVENT_FLOOR` of the row's
+    range: a valve's seat leak is a floor, not zero). A constant row (a leakage gap) has none. The steps
+    land on them (:func:`_next_h`), so that no step straddles a valve event: one shorter than a step could
+    otherwise fall between the stages and never be seen, and a kink in the flow inside a step costs rejected
+    trials."""
+    CA = np.asarray(CA, dtype=float)
+    if CA.ndim != 2 or CA.shape[1] == 0:
         return np.zeros(0)
+    lo, hi = CA.min(axis=1, keepdims=True), CA.max(axis=1, keepdims=True)
+    closed = (CA <= lo + EVENT_FLOOR * (hi - lo)) & (hi > lo)
     edge = closed & ~(np.roll(closed, -1, axis=1) & np.roll(closed, 1, axis=1))
-    return np.flatnonzero(edge.any(axis=0)) * (cycle / closed.shape[1])
+    return np.flatnonzero(edge.any(axis=0)) * (cycle / CA.shape[1])
 
 
 @njit(cache=True, inline="always")
