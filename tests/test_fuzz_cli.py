@@ -348,11 +348,12 @@ def test_a_chamber_emptied_fast_by_condensation_names_the_low_pressure():
 
 
 def test_a_chamber_filled_with_liquid_says_so():
-    """1.5 bar steam on a 280 K wall at 30 rpm, condensing at 3 kW/m2/K, condenses until the Wankel chamber
-    holds liquid (quality ~1e-7), which the table does not hold: the message says so instead of 'check the
-    limits'. (At 50 rpm and 2 kW/m2/K it runs to its cyclic state, with the fifteenth session's seals.)"""
+    """1.5 bar steam on a 280 K wall at 30 rpm, condensing at 4.5 kW/m2/K, condenses until the Wankel chamber
+    holds liquid (quality ~1e-6), which the table does not hold: the message says so instead of 'check the
+    limits'. (At 3 kW/m2/K it runs to its cyclic state since the twenty-third session's rotor flank, which
+    takes no film, and its seals.)"""
     with pytest.raises(SolverError) as e:
-        run_case("wankel", "steam", 1.5e5, 30.0, T_wall=280.0, params={"h_cond": 3000.0})
+        run_case("wankel", "steam", 1.5e5, 30.0, T_wall=280.0, params={"h_cond": 4500.0})
     assert "the chamber fills with liquid (quality " in str(e.value), str(e.value)
 
 

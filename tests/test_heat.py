@@ -408,7 +408,7 @@ def test_an_adiabatic_part_of_the_wall_takes_its_share_of_the_exchange_and_not_o
 
 
 def test_the_wankel_rotor_flank_is_adiabatic_where_its_file_says_so(tmp_path, monkeypatch):
-    """losses.rotor_flank = "adiabatic": each chamber's flank (its arc x the rotor width, the part of
+    """losses.rotor_flank = "adiabatic" (the shipped Wankel's; "wall" the housing's node): each chamber's flank (its arc x the rotor width, the part of
     chamber_wall_area that is not housing) exchanges nothing; the cycle still balances, less heat goes to the wall,
     and a value other than wall / adiabatic is refused naming the key."""
     from factories import data_root_copy
@@ -418,10 +418,12 @@ def test_the_wankel_rotor_flank_is_adiabatic_where_its_file_says_so(tmp_path, mo
     from expander_sim.geometry import wankel as wk
 
     kw = dict(geometry="wankel", inlet="port", fluid="steam", p_supply=10e5, rpm=600.0, T_wall=400.0)
-    wall = run_case(**kw)
+    case = assemble(**kw)  # the shipped file's flank is adiabatic (since the twenty-third session)
+    adiabatic = run_case(**kw)
     root = data_root_copy(tmp_path, monkeypatch, {"geometries/wankel.toml": (
-        'heat_model = "wankel"', 'heat_model = "wankel"\nrotor_flank = "adiabatic"')})
-    case = assemble(**kw)
+        'rotor_flank = "adiabatic"', 'rotor_flank = "wall"')})
+    wall = run_case(**kw)
+    assert assemble(**kw).mach.heat_par[0, W.P_A_ADIA] == 0.0
     i = case.sm.info
     e, R, B = i.eccentricity_m, i.generating_radius_m, i.rotor_width_m
     th = np.linspace(0.0, 6 * math.pi, 7)
@@ -430,12 +432,11 @@ def test_the_wankel_rotor_flank_is_adiabatic_where_its_file_says_so(tmp_path, mo
                         + 2 * wk.chamber_volume(t, 0, e, R, B) / B for t in th])
     flank = wk.chamber_wall_area(th, 0, e, R, B) - housing
     assert np.allclose(case.mach.heat_par[:, W.P_A_ADIA], flank[0]) and np.allclose(flank, flank[0])
-    adiabatic = run_case(**kw)
     assert adiabatic.converged
     assert abs(adiabatic.conservation_energy_rel) < 1e-9
     assert abs(adiabatic.heat_to_wall_J) < abs(wall.heat_to_wall_J)
     f = root / "geometries" / "wankel.toml"
-    f.write_text(f.read_text().replace('rotor_flank = "adiabatic"', 'rotor_flank = "cold"'))
+    f.write_text(f.read_text().replace('rotor_flank = "wall"', 'rotor_flank = "cold"'))
     with pytest.raises(InputError, match="losses.rotor_flank"):
         run_case(**kw)
     u = root / "geometries" / "uniflow.toml"  # a piston has no rotor

@@ -202,13 +202,16 @@ def test_fit_evaluation_reuses_the_run_of_a_parameter_the_point_does_not_use():
 
 def test_warm_started_evaluation_settles_sooner_at_the_same_state():
     # a steam point with its wall solved: from the run at nearby values it settles in fewer cycles than
-    # from the cold start, to the same cyclic state within the convergence tolerances
+    # from the cold start, to the same cyclic state within the convergence tolerances. Nearby: the side gap half
+    # as wide again as the file's starting 8 um (the 24 um this test once took moves the wall's root by 8 K since
+    # the twenty-third session's adiabatic rotor flank, whose housing balance is flatter, -3.8 W/K: from 8 K away a
+    # start is no help)
     from expander_sim.validation.calibrate import _evaluate
 
     row = _row("wankel", "steam", 300)
     base = _evaluate(("wankel", row, {}))
-    moved = _evaluate(("wankel", row, {"side_gap_m": 2.4e-5}, base["state"]))
-    cold = _evaluate(("wankel", row, {"side_gap_m": 2.4e-5}))
+    moved = _evaluate(("wankel", row, {"side_gap_m": 1.2e-5}, base["state"]))
+    cold = _evaluate(("wankel", row, {"side_gap_m": 1.2e-5}))
     assert moved["torque"] != base["torque"]
     assert moved["torque"] == pytest.approx(cold["torque"], rel=2e-3)
     assert moved["mass_flow"] == pytest.approx(cold["mass_flow"], rel=2e-3)

@@ -225,7 +225,8 @@ def test_a_nearby_cases_slope_gives_a_newton_first_step():
 
 
 def test_a_warm_start_at_another_pressure_uses_the_slope_of_its_start():
-    # the Wankel solenoid steam points solved at 10 bar, then at the boiler's 8 bar from their end states: with
+    # the steam points of the uni-flow and the Wankel (both inlets) solved at 10 bar, then at the boiler's 8 bar from
+    # their end states: with
     # the start's dr/dT their walls close in fewer cycles together than with the fixed first step (a single
     # point may tie), each on a wall within the closure band of the same balance, the torques within the
     # cycles' own noise. Which points' searches met a settled point 1-25 K from the root (and so carry a
@@ -236,7 +237,8 @@ def test_a_warm_start_at_another_pressure_uses_the_slope_of_its_start():
     from expander_sim.validation import compare, data
 
     n_seeded = n_blind = n_points = 0
-    for row in data.load_torque(machine="wankel", inlet="solenoid", fluid="steam", status="measured"):
+    rows = [r for m in ("uniflow", "wankel") for r in data.load_torque(machine=m, fluid="steam", status="measured")]
+    for row in rows:
         base, start = compare.simulate_state(row)
         if base.wall_balance_slope_W_K is None:
             continue
