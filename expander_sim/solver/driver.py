@@ -209,8 +209,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         film_max[:] = y[lay.film]
         p_max[:] = -np.inf
         y_start = y.copy()
-        integrate = integrate_cycle_stiff if stiff else integrate_cycle
-        rtol = (settings.rtol_stiff if stiff else settings.rtol) * tighten
+        integrate, rtol = _integrator(stiff, settings, tighten)
         h_cycle = h
         # the recorded cycle is integrated whole: its traces are every chamber's own
         windowed = sym is not None and not final
@@ -248,8 +247,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             # after it (the cycle map is another integrator's: Anderson's history restarts)
             stiff = True
             anderson.reset()
-            integrate = integrate_cycle_stiff
-            rtol = settings.rtol_stiff * tighten
+            integrate, rtol = _integrator(stiff, settings, tighten)
             h = h_new
             left = settings.max_rhs - total_rhs
             cap = left
@@ -353,6 +351,13 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     res.p_peak_chamber_Pa = p_max.copy()
     res.p_peak_Pa = float(p_max.max())
     return res
+
+
+def _integrator(stiff: bool, settings: SolverSettings, tighten: float) -> tuple[Callable, float]:
+    """The cycle kernel of the method, stiff or explicit, and its step tolerance tightened by ``tighten``."""
+    if stiff:
+        return integrate_cycle_stiff, settings.rtol_stiff * tighten
+    return integrate_cycle, settings.rtol * tighten
 
 
 def _rel_change(figs: dict, before: dict, key: str) -> float:

@@ -128,18 +128,12 @@ def _next_h(h_prop, max_step, theta, theta_end, cycle, events):
         t = theta % cycle
         base = theta - t
         tol = EVENT_TOL * cycle
-        nxt = 0.0
-        found = False
-        for turn in range(2):  # this cycle's events ahead, then the next cycle's
-            for i in range(ne):
-                e = base + turn * cycle + events[i]
-                if e > theta + tol:
-                    nxt, found = e, True
-                    break
-            if found:
+        for m in range(2 * ne):  # this cycle's events, then the next cycle's: the first one ahead
+            e = base + (m // ne) * cycle + events[m % ne]
+            if e > theta + tol:
+                if e <= theta + h + tol:
+                    h, landed = e - theta, True
                 break
-        if found and nxt <= theta + h + tol:
-            h, landed = nxt - theta, True
     if theta + h >= theta_end - 1e-12 * cycle:
         return theta_end - theta, True
     return h, landed

@@ -12,6 +12,7 @@ from ...geometry import ports, wankel as wk
 from ...geometry.info import MachineInfo, MachineKind
 from ...valves.combine import series_CA
 from ..sampled import FlowPathSample, SampledMachine
+from ..schema import SECTIONS
 from .common import CC, D2R, MM, MM2, Builder, omega_of, resolve_timing, timed_valve, valve_fluid_temperature, valve_row
 
 
@@ -73,7 +74,7 @@ class Wankel(Builder):
     @staticmethod
     def adiabatic_wall_area(spec, info: MachineInfo) -> float:
         """The rotor flank's area [m2] where the file's ``losses.rotor_flank`` is "adiabatic", else 0."""
-        if (spec.data.get("losses") or {}).get("rotor_flank", "wall") != "adiabatic":
+        if (spec.data.get("losses") or {}).get("rotor_flank", SECTIONS["losses"]["rotor_flank"].default) != "adiabatic":
             return 0.0
         return wk.rotor_flank_area(info.eccentricity_m, info.generating_radius_m, info.rotor_width_m)
 
