@@ -206,14 +206,13 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     T_w = None
     if heat_on:
         model_name = check_model(model_name, sm.info, model_field)
+    if T_wall is not None:
+        T_wall = WALL_PARAMS["T_wall"].check("T-wall", T_wall)
     if heat_on or "friction" in enabled:
         # the wall's temperature, and the oil's of the running friction: as imposed, or the default (friction
         # without heat once ran at the motored test's 303 K, far colder than a steam machine runs: an outside
         # probe found a 10 bar uni-flow's friction 2.6 times the one at its default wall)
-        T_w = (WALL_PARAMS["T_wall"].check("T-wall", T_wall) if T_wall is not None
-               else default_wall_temperature(fl, p_supply, p_exhaust, sup.T))
-    elif T_wall is not None:
-        T_wall = WALL_PARAMS["T_wall"].check("T-wall", T_wall)
+        T_w = T_wall if T_wall is not None else default_wall_temperature(fl, p_supply, p_exhaust, sup.T)
     try:
         hm, hpar = _wall_rows(enabled, model_name, fl, sm, T_w, values,
                               BUILDERS[spec.type].adiabatic_wall_area(spec, sm.info))

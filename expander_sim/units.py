@@ -30,7 +30,7 @@ _DEFAULT_UNIT = {"speed": "rpm", "angle": "deg"}
 # Units are matched without case (10BAR, 150PSI, 10 Hz), except where the case of the prefix is the unit:
 # M (mega) against m (milli). These are spelled with the prefix's own case, and written either way they are
 # refused rather than guessed: "1mPa" read as 1 MPa, or "0.01Mbar" as 1 Pa, would be a silent wrong answer.
-_CASED = {"mpa": "MPa", "mbar": "mbar"}
+_CASED = ("mpa", "mbar")
 # how the allowed units are shown
 _SHOWN = {"pa": "Pa", "kpa": "kPa", "mpa": "MPa", "k": "K", "c": "C", "degc": "degC", "°c": "°C", "f": "F",
           "degf": "degF", "hz": "Hz"}
@@ -45,7 +45,8 @@ def parse_quantity(text: str | float | int, kind: str, field: str) -> float:
     angle only. Anything else raises :class:`InputError` naming ``field``.
     """
     table = _UNITS[kind]
-    allowed = f"a number with a unit ({', '.join(_SHOWN.get(u, u) for u in table if u)})"
+    shown = ", ".join(_SHOWN.get(u, u) for u in table if u)
+    allowed = f"a number with a unit ({shown})"
     if isinstance(text, (int, float)):
         if kind in _DEFAULT_UNIT:
             return float(text)
@@ -59,12 +60,12 @@ def parse_quantity(text: str | float | int, kind: str, field: str) -> float:
         unit = _DEFAULT_UNIT[kind]
     if unit not in table:
         raise InputError(field, text, allowed)
-    if unit in _CASED and kind == "pressure" and m.group(2).strip()[0] != _CASED[unit][0]:
+    if unit in _CASED and m.group(2).strip()[0] != _SHOWN.get(unit, unit)[0]:
         raise InputError(field, text, f"{allowed}; the prefix's case is the unit: MPa is mega, mbar milli")
     factor, offset = table[unit]
     si = value * factor + offset
     if not math.isfinite(si):  # 1e400bar: a float overflows to inf, which no range check below reads as a typo
-        raise InputError(field, text, f"a finite number with a unit ({', '.join(_SHOWN.get(u, u) for u in table if u)})")
+        raise InputError(field, text, f"a finite number with a unit ({shown})")
     return si
 
 

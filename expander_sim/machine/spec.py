@@ -156,15 +156,12 @@ class MachineSpec:
         """A copy carrying the calibrated values of this inlet's machine-and-valve pair."""
         inlet = self._check_inlet(inlet)
         vals = self.calibrated_values(inlet)
-        own = (self.data.get("calibrated") or {}).get(inlet) or {}
-
-        def where(k: str) -> str:  # a value out of its entry's range: the file and section it was written in
-            if k in own:
-                return f"{self.label}: calibrated.{inlet}.{k}"
-            vname = next((v for v in self.valves if k.startswith(f"{v}_")), None)
-            return (f"valves/{vname}.toml: calibrated.{k[len(vname) + 1:]}" if vname
-                    else f"{self.label}: value of calibration.{k}")
-        return self.with_params(where_of=where, **vals) if vals else self
+        # a value out of its entry's range: the file and section it was written in (the machine's own block wins)
+        where = {f"{v}_{k}": f"valves/{v}.toml: calibrated.{k}" for v, vd in self.valves.items()
+                 for k in (vd.get("calibrated") or {})}
+        where.update({k: f"{self.label}: calibrated.{inlet}.{k}"
+                      for k in ((self.data.get("calibrated") or {}).get(inlet) or {})})
+        return self.with_params(where_of=where.__getitem__, **vals) if vals else self
 
     def _check_inlet(self, inlet: str | None) -> str:
         if inlet is None:

@@ -186,6 +186,9 @@ VARIABLES = ("open_deg", "close_deg", "exhaust_open_deg", "exhaust_close_deg")  
 # simulations at most, by number of angles: in 4 the counter-flow's searches met xatol after 91-178
 DEFAULT_EVALUATIONS = {2: 60, 4: 200}
 FLAT_MAX_DEG = 90.0  # the flatness probes: +-this at most around the optimum [crank deg]
+# the simplex's tolerance on the objective (relative to the baseline's value), and so by how much a flatness probe must
+# beat the optimum for the search to count as stopped short
+_FATOL = 1e-3
 
 
 def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rpm: float,
@@ -307,7 +310,7 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
             simplex.append(v)
     simplex = np.clip(np.array(simplex), lo, hi)
     res = minimize(f, x0, method="Nelder-Mead", bounds=list(zip(lo, hi)),
-                   options={"initial_simplex": simplex, "xatol": 0.5, "fatol": 1e-3,
+                   options={"initial_simplex": simplex, "xatol": 0.5, "fatol": _FATOL,
                             "maxfev": max(max_evaluations - 2, 1)})
     best_key = max(cache, key=lambda k: cache[k][0])
     evaluations = sum(1 for v in cache.values() if v[1] is not None) + 1
@@ -345,7 +348,7 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
     # a probe that beats the optimum by more than the search's own tolerance (fatol, relative to the baseline's
     # value) means the simplex stopped short of an optimum (Nelder-Mead can stall on a ridge: McKinnon, SIAM J.
     # Optim. 9 (1998) 148): not converged, and the user is told where to start again
-    tol = 1e-3 * scale
+    tol = _FATOL * scale
     beaten = [(objective_value(got[tuple(x)], objective), x) for x in ok if got.get(tuple(x)) is not None]
     beaten = [(v, x) for v, x in beaten if v > best_v + tol]
     note = None

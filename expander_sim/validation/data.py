@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import tomllib
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -45,6 +46,16 @@ _STR = {
     "value_orig", "quantity", "kind", "arg_name", "dt_unit_as_printed", "speed_steps_rpm",
     "timing_file", "T_supply_basis", "p_back_basis", "T_wall_basis", "wall", "T_ambient_basis",
 }
+
+
+def read_toml_file(path: str | Path, field: str) -> dict:
+    """One of validation_data's TOML files (uncertainty.toml, sqa_line.toml, joint_fit.toml), parsed; a file that
+    cannot be read or parsed is one line naming ``field``. A byte-order mark is not data (as for the CSV tables and
+    the machine files)."""
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(field, str(path), f"a readable TOML file ({str(exc).splitlines()[0]})") from None
 
 
 def data_dir() -> Path:

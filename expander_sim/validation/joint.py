@@ -19,7 +19,6 @@ block, each machine's to its members' ``[calibrated.<inlet>]`` blocks (calibrate
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -139,10 +138,7 @@ def _read_plan(path: Path) -> JointPlan:
     """The plan of a joint_fit.toml, checked: known keys only (a typo such as dryness_wieght turned a weight off),
     finite weights >= 0, a boolean fit_brake, lists of parameter names, each member's series measured."""
     label = path.name
-    try:
-        d = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise InputError(label, str(path), f"a readable TOML file ({str(exc).splitlines()[0]})") from None
+    d = data.read_toml_file(path, label)
     for k in d:
         if k not in PLAN_KEYS:
             raise InputError(f"{label}: {k}", "an unknown key", "one of " + ", ".join(PLAN_KEYS))

@@ -20,13 +20,12 @@ Pereyra 1973, SIAM J. Numer. Anal. 10, 413-432, doi:10.1137/0710036) instead of 
 """
 from __future__ import annotations
 
-import tomllib
 from functools import lru_cache
 from pathlib import Path
 
 from ..errors import InputError
 from ..parameter import check_range
-from .data import data_dir, load_dryness
+from .data import data_dir, load_dryness, read_toml_file
 
 FILE = "sqa_line.toml"
 
@@ -35,11 +34,7 @@ FILE = "sqa_line.toml"
 def _file(path: str) -> dict:
     """The line's file, checked: its UA's range inside (0, 10] W/K, its start value and its calibrated one inside
     that range (a missing table, a text or a typo'd key is one line naming it, not a silent fallback)."""
-    try:
-        with open(path, "rb") as fh:
-            d = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(FILE, path, f"a readable TOML file ({str(exc).splitlines()[0]})") from None
+    d = read_toml_file(path, FILE)
     for sec in d:
         if sec not in ("calibration", "calibrated"):
             raise InputError(f"{FILE}: {sec}", "an unknown key", "calibration, calibrated")

@@ -8,7 +8,6 @@ the sensitivity of one prediction y.
 from __future__ import annotations
 
 import math
-import tomllib
 from statistics import NormalDist
 from typing import Sequence
 
@@ -41,11 +40,7 @@ def load_settings() -> dict:
     """``validation_data/uncertainty.toml`` (the numbers and their sources), checked: a missing or
     out-of-range number, an unknown section or a z that is not its confidence's is one line naming it."""
     path = data.data_dir() / "uncertainty.toml"
-    try:
-        with open(path, "rb") as f:
-            d = tomllib.load(f)
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError("uncertainty.toml", str(path), f"a readable TOML file ({str(exc).splitlines()[0]})") from None
+    d = data.read_toml_file(path, "uncertainty.toml")
     for sec in d:
         if sec not in _KEYS:
             raise InputError(f"uncertainty.toml: {sec}", "an unknown key", "one of " + ", ".join(sorted(_KEYS)))
