@@ -9,7 +9,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from .assemble import Case
 from .errors import InputError
-from .roots import brentq
 from .solver.driver import CycleResult
 from .solver.state import Col
 
@@ -144,19 +143,7 @@ def exhaust_temperature(fl, p: float, h: float, phase: str) -> float | None:
         return None
     if phase == "wet":
         return float(np.asarray(fl.T_sat(p)))
-    lim = fl.limits
-    # the bracket's cold end: just above the dew line, or for a gas with no dome at p the table's own lowest
-    # single-phase temperature there (a fixed 1.01 T_sat_min lay below it for air, helium and R404A at 1 atm,
-    # and every such exhaust temperature was None)
-    T_lo = float(np.asarray(fl.T_sat(p))) + 1e-6 if phase == "superheated" else fl.T_single_phase_min(p)
-
-    def f(T: float) -> float:
-        return fl.h_pT(p, T) - h
-
-    try:
-        return float(brentq(f, T_lo, float(lim["T_max"]), xtol=1e-6))
-    except (ValueError, InputError):  # h beyond the table's temperature range
-        return None
+    return fl.T_ph(p, h)
 
 
 def _no_exhaust_temperature(fl, p: float, h: float, m_out: float) -> str:

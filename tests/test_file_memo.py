@@ -129,3 +129,35 @@ def test_a_byte_order_mark_is_not_data_and_an_unreadable_file_is_one_error(tmp_p
     if os.path.exists("/proc/self/mem"):  # a file that opens but cannot be read (EIO)
         with pytest.raises(InputError, match="a readable TOML file"):
             read_toml("/proc/self/mem", "geometry")
+
+
+def test_a_user_machine_sample_is_shared_read_only_and_made_again_when_its_file_changes(tmp_path):
+    """The user builder's memo (machine/builders/user.py): the same arrays for the same file at another operating
+    point (its area laws are in shaft angle), read-only; an edit of the file, even of the same size, samples again;
+    each caller owns the sample's containers."""
+    import numpy as np
+    import pytest
+
+    from expander_sim.machine import OperatingPoint
+
+    text = (geometries_dir() / "pdsim_piston.toml").read_text()
+    p = tmp_path / "mine.toml"
+    p.write_text(text)
+
+    def sample(rpm):
+        return load_machine(str(p)).sample(OperatingPoint(rpm=rpm, p_supply=5e5, p_exhaust=1e5, fluid_name="nitrogen"))
+
+    a, b = sample(3000.0), sample(1200.0)
+    assert b.V is a.V and all(pb.CA is pa.CA for pa, pb in zip(a.paths, b.paths))
+    with pytest.raises(ValueError):
+        a.V[0, 0] = 1.0
+    b.paths.append(b.paths[0])
+    b.timing["x"] = 1
+    c = sample(3000.0)
+    assert len(c.paths) == len(a.paths) and "x" not in c.timing
+    close = [ln for ln in text.splitlines() if "close_deg" in ln][0]
+    edited = close.replace("close_deg = 4", "close_deg = 5") if "close_deg = 4" in close else None
+    assert edited is not None and len(edited) == len(close)
+    p.write_text(text.replace(close, edited))
+    d = sample(3000.0)
+    assert d.V is not a.V and not all(np.array_equal(pd.CA, pa.CA) for pa, pd in zip(a.paths, d.paths))

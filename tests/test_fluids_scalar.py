@@ -37,3 +37,24 @@ def test_h_saturated_is_state_px_at_p_sat(fluid):
             scalar = _outcome(lambda: fl.h_saturated(T, x))
             array = _outcome(lambda: float(np.asarray(fl.state_px(float(np.asarray(fl.p_sat(T))), x)["h"])))
             assert scalar == array, (T, x, scalar, array)
+
+
+@pytest.mark.parametrize("fluid", ["steam", "nitrogen"])
+def test_T_ph_inverts_h_pT_and_matches_coolprop(fluid):
+    """Fluid.T_ph (the exhaust temperature's lookup) against CoolProp's T(p, h) and as the inverse of h_pT; None
+    outside the table's single-phase states (wet, beyond T_max, a pressure outside it)."""
+    from CoolProp.CoolProp import PropsSI
+
+    fl = get_fluid(fluid)
+    name = "Water" if fluid == "steam" else "Nitrogen"
+    for p in (0.6e5, 1e5, 5e5, 10e5):
+        T_lo = fl.T_single_phase_min(p)
+        for T in (T_lo + 2.0, 0.5 * (T_lo + 700.0), 700.0):
+            h = fl.h_pT(p, T)
+            assert fl.T_ph(p, h) == pytest.approx(T, abs=1e-7)
+            assert fl.T_ph(p, h) == pytest.approx(PropsSI("T", "P", p, "H", h, name), rel=1e-7)
+        assert fl.T_ph(p, fl.h_pT(p, T_lo) - 1e3) is None  # below the dew line / coldest gas
+        assert fl.T_ph(p, fl.h_pT(p, float(fl.limits["T_max"])) + 1e3) is None
+    assert fl.T_ph(1e12, 3e6) is None
+    with pytest.raises(InputError):
+        fl.T_ph(float("nan"), 3e6)

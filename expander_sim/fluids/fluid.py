@@ -101,6 +101,28 @@ def _state_pT_one(tab, p, T):
 
 
 @njit(cache=True, fastmath=False)
+def _T_ph_one(tab, p, h):
+    """Single-phase (vapour or gas) temperature [K] from (p [Pa], h [J/kg]) by bisection in s on the (p, s) table
+    (h(p, s) is monotone in s at fixed p): (T, status 0, or 1 when h lies outside the table's single-phase
+    enthalpies at p or p outside its pressures)."""
+    if not (p >= tab.p_lo and p <= tab.p_hi):
+        return np.nan, 1
+    s_lo, s_hi = _s_bounds(tab, np.log(p), False)
+    if not (h >= ps_all_called(tab, p, s_lo)[1] and h <= ps_all_called(tab, p, s_hi)[1]):
+        return np.nan, 1
+    a, b = s_lo, s_hi
+    for _ in range(200):
+        m = 0.5 * (a + b)
+        if ps_all_called(tab, p, m)[1] > h:
+            b = m
+        else:
+            a = m
+        if b - a <= 1e-13 * abs(b) + 1e-14:
+            break
+    return ps_all_called(tab, p, 0.5 * (a + b))[2], 0
+
+
+@njit(cache=True, fastmath=False)
 def _sat_p_vec(tab, p):
     n = p.shape[0]
     out = np.empty((7, n))
@@ -269,6 +291,12 @@ class Fluid:
         if stat[0]:
             self._check(stat, "state (p, T)", ("p", "T"), (pp, TT))
         return float(out[2, 0])
+
+    def T_ph(self, p: float, h: float) -> float | None:
+        """Temperature [K] of the single-phase (vapour or gas) state at pressure p [Pa] and enthalpy h [J/kg],
+        from the tables; None when no single-phase state of the table has them (wet, or beyond T_max)."""
+        T, st = _T_ph_one(self.table, _scalar("p", p), _scalar("h", h))
+        return None if st else float(T)
 
     def T_single_phase_min(self, p: float) -> float:
         """Lowest single-phase (vapour or gas) temperature [K] of the table at pressure p [Pa] (the dew

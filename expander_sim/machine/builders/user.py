@@ -27,7 +27,10 @@ declarations and checks what needs the whole table (increasing angles, positive 
 """
 from __future__ import annotations
 
+import copy
 import math
+import pickle
+from dataclasses import replace
 
 import numpy as np
 
@@ -127,6 +130,14 @@ def _user_area(d, where, theta, cyc):
     return ug.periodic_linear(theta, th, At, cyc), {}
 
 
+#: user machines sampled, by all that a sample reads: a user machine's sample does not depend on the operating point
+#: (its area laws are in shaft angle), so a sweep's points, a fit's evaluations and a repeated case sample the same
+#: one (its port windows, 0.3-0.5 ms of a 2.5 ms PDSim piston case); its arrays are shared read-only, as the
+#: Wankel's grids are (SampledMachine)
+_SAMPLES: dict[bytes, SampledMachine] = {}
+_SAMPLES_MAX = 64
+
+
 class User(Builder):
     @staticmethod
     def cycle_deg(spec) -> float:
@@ -134,60 +145,80 @@ class User(Builder):
 
     @staticmethod
     def sample(spec, op, inlet, theta, cyc) -> SampledMachine:
-        chs = spec.data["chambers"]  # at least one, each checked on load (machine/file_check.py)
-        n = theta.size
-        V = np.empty((len(chs), n))
-        dV = np.empty_like(V)
-        A = np.empty_like(V)
-        disp = 0.0
-        names = []
-        for i, ch in enumerate(chs):
-            where = f"{spec.label}: chambers[{i}]"
-            V[i], dV[i], d_i = _user_volume(ch["volume"], f"{where}.volume", theta, cyc)
-            disp = max(disp, d_i)
-            wall = ch["wall"]
-            wkeys = USER_LAWS["wall"][wall["type"]]
-            if wall["type"] == "cylinder":
-                A[i] = ug.cylinder_wall_area(V[i], _unum(wall, "bore_mm", f"{where}.wall", wkeys) * MM)
-            else:
-                A[i] = _unum(wall, "area_mm2", f"{where}.wall", wkeys) * MM2
-            names.append(str(ch.get("name", f"chamber {i + 1}")))
-        paths = []
-        timing = {}
-        for j, pd in enumerate(spec.data["paths"]):
-            where = f"{spec.label}: paths[{j}]"
-            Cd = _unum(pd, "Cd", where, USER_ITEMS["paths"])
-            Ag, tinfo = _user_area(pd["area"], f"{where}.area", theta, cyc)
-            name = str(pd.get("name", f"path{j}"))
-            if any(pth.name == name for pth in paths):  # the timing and the traces name a path by it
-                raise InputError(f"{where}.name", name, "a name no other path has")
-            paths.append(FlowPathSample(name, pd["a"], pd["b"], Cd * Ag))
-            if tinfo:
-                timing[name] = {**tinfo, "source": f"{spec.label} (user-defined area law)"}
-        ends = [(pth.a, pth.b) for pth in paths if float(np.max(pth.CA)) > 0.0]  # of the paths open sometime
-        for end in ("supply", "exhaust"):  # a machine the fluid cannot pass through has no cyclic state
-            if not any(end in ab for ab in ends):
-                raise InputError(f"{spec.label}: paths", f"no open path to the {end}",
-                                 f"at least one path with a = or b = \"{end}\" and an area > 0 somewhere in the cycle")
-        for i in range(len(chs)):  # nor a chamber that nothing reaches (its gas stays at its start state)
-            if not any(i in ab for ab in ends):
-                raise InputError(f"{spec.label}: chambers[{i}]", names[i], "a chamber with a path of area > 0 "
-                                 "somewhere in the cycle")
-        # and the open paths must join the supply to the exhaust through the chambers: two chambers fed by the
-        # supply and emptied into the exhaust by paths that never meet ran 200 cycles to an unbalanced end
-        reached, edges = {"supply"}, [set(ab) for ab in ends]
-        while True:
-            more = {n for e in edges if e & reached for n in e} - reached
-            if not more:
-                break
-            reached |= more
-        if "exhaust" not in reached:
-            raise InputError(f"{spec.label}: paths", "no route from the supply to the exhaust",
-                             "paths (of area > 0 somewhere in the cycle) that join the supply, through chambers, "
-                             "to the exhaust")
-        extra = spec.data.get("info", {})  # a table (checked on load)
-        dims = {key.replace("_mm", "_m"): spec.params().num("info", key) * MM
-                for key in ("bore_mm", "stroke_mm") if key in extra}
-        info = MachineInfo(kind=MachineKind.USER, n_chambers=len(chs), cycle_rad=cyc, displacement_m3=disp, **dims)
-        return SampledMachine(spec.name, inlet, theta, cyc, len(chs), V, dV, A, paths, disp, info, timing, names)
+        try:
+            key = pickle.dumps((spec.label, spec.name, spec.data, sorted((k, p.value) for k, p in spec.calibration.items()),
+                                inlet, theta.size, float(cyc)), protocol=5)
+        except Exception:  # noqa: BLE001 - data that does not pickle: sampled every time
+            key = None
+        sm = _SAMPLES.get(key) if key is not None else None
+        if sm is None:
+            sm = _sample(spec, inlet, theta, cyc)
+            for a in (sm.theta, sm.V, sm.dV, sm.A_wall, *(pth.CA for pth in sm.paths)):
+                a.setflags(write=False)
+            if key is not None:
+                if len(_SAMPLES) >= _SAMPLES_MAX:
+                    _SAMPLES.clear()
+                _SAMPLES[key] = sm
+        # its containers each caller's own (the arrays stay shared, read-only)
+        return replace(sm, paths=[replace(pth) for pth in sm.paths], timing=copy.deepcopy(sm.timing),
+                       chamber_names=list(sm.chamber_names))
+
+
+def _sample(spec, inlet, theta, cyc) -> SampledMachine:
+    chs = spec.data["chambers"]  # at least one, each checked on load (machine/file_check.py)
+    n = theta.size
+    V = np.empty((len(chs), n))
+    dV = np.empty_like(V)
+    A = np.empty_like(V)
+    disp = 0.0
+    names = []
+    for i, ch in enumerate(chs):
+        where = f"{spec.label}: chambers[{i}]"
+        V[i], dV[i], d_i = _user_volume(ch["volume"], f"{where}.volume", theta, cyc)
+        disp = max(disp, d_i)
+        wall = ch["wall"]
+        wkeys = USER_LAWS["wall"][wall["type"]]
+        if wall["type"] == "cylinder":
+            A[i] = ug.cylinder_wall_area(V[i], _unum(wall, "bore_mm", f"{where}.wall", wkeys) * MM)
+        else:
+            A[i] = _unum(wall, "area_mm2", f"{where}.wall", wkeys) * MM2
+        names.append(str(ch.get("name", f"chamber {i + 1}")))
+    paths = []
+    timing = {}
+    for j, pd in enumerate(spec.data["paths"]):
+        where = f"{spec.label}: paths[{j}]"
+        Cd = _unum(pd, "Cd", where, USER_ITEMS["paths"])
+        Ag, tinfo = _user_area(pd["area"], f"{where}.area", theta, cyc)
+        name = str(pd.get("name", f"path{j}"))
+        if any(pth.name == name for pth in paths):  # the timing and the traces name a path by it
+            raise InputError(f"{where}.name", name, "a name no other path has")
+        paths.append(FlowPathSample(name, pd["a"], pd["b"], Cd * Ag))
+        if tinfo:
+            timing[name] = {**tinfo, "source": f"{spec.label} (user-defined area law)"}
+    ends = [(pth.a, pth.b) for pth in paths if float(np.max(pth.CA)) > 0.0]  # of the paths open sometime
+    for end in ("supply", "exhaust"):  # a machine the fluid cannot pass through has no cyclic state
+        if not any(end in ab for ab in ends):
+            raise InputError(f"{spec.label}: paths", f"no open path to the {end}",
+                             f"at least one path with a = or b = \"{end}\" and an area > 0 somewhere in the cycle")
+    for i in range(len(chs)):  # nor a chamber that nothing reaches (its gas stays at its start state)
+        if not any(i in ab for ab in ends):
+            raise InputError(f"{spec.label}: chambers[{i}]", names[i], "a chamber with a path of area > 0 "
+                             "somewhere in the cycle")
+    # and the open paths must join the supply to the exhaust through the chambers: two chambers fed by the
+    # supply and emptied into the exhaust by paths that never meet ran 200 cycles to an unbalanced end
+    reached, edges = {"supply"}, [set(ab) for ab in ends]
+    while True:
+        more = {n for e in edges if e & reached for n in e} - reached
+        if not more:
+            break
+        reached |= more
+    if "exhaust" not in reached:
+        raise InputError(f"{spec.label}: paths", "no route from the supply to the exhaust",
+                         "paths (of area > 0 somewhere in the cycle) that join the supply, through chambers, "
+                         "to the exhaust")
+    extra = spec.data.get("info", {})  # a table (checked on load)
+    dims = {key.replace("_mm", "_m"): spec.params().num("info", key) * MM
+            for key in ("bore_mm", "stroke_mm") if key in extra}
+    info = MachineInfo(kind=MachineKind.USER, n_chambers=len(chs), cycle_rad=cyc, displacement_m3=disp, **dims)
+    return SampledMachine(spec.name, inlet, theta, cyc, len(chs), V, dV, A, paths, disp, info, timing, names)
 
