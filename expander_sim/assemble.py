@@ -166,6 +166,50 @@ def check_conditions(fluid: str, p_supply: float, T_supply: float | None = None,
     return fl, p_exhaust, supply_state(fl, p_supply, T_supply, superheat)
 
 
+@dataclass(frozen=True)
+class _PointStates:
+    """An operating point's fluid states that depend only on its fluid and pressures: the checked conditions
+    (:func:`check_conditions`), the exhaust reservoir's state at the supply temperature and the isentropic exhaust
+    enthalpy."""
+
+    fluid: Fluid
+    p_exhaust: float
+    supply: SupplyState
+    exhaust_h: float
+    exhaust_s: float
+    exhaust_rho: float
+    exhaust_u: float
+    h_s_out: float
+
+
+#: the point states of the conditions run in this process, by the fluid as named and the numbers: a sweep over speed
+#: or a fit's evaluations repeat them (three table inversions, 0.2 ms of a 2 ms case); a fluid whose table was built
+#: again (another Fluid object) is looked up afresh
+_POINTS: dict[tuple, _PointStates] = {}
+_POINTS_MAX = 4096
+
+
+def point_states(fluid: str, p_supply: float, T_supply: float | None = None, p_exhaust: float | None = None,
+                 superheat: float | None = None) -> _PointStates:
+    """:func:`check_conditions` and the states derived from them (:class:`_PointStates`), each checked as there."""
+    fl = get_fluid(fluid)
+    key = (fluid, p_supply, T_supply, p_exhaust, superheat)
+    memo = all(v is None or type(v) is float for v in key[1:]) and isinstance(fluid, str)  # noqa: E721
+    if memo:
+        known = _POINTS.get(key)
+        if known is not None and known.fluid is fl:
+            return known
+    fl, p_exh, sup = check_conditions(fluid, p_supply, T_supply, p_exhaust, superheat)
+    ex = fl.state_pT(p_exh, sup.T)
+    ps = _PointStates(fl, p_exh, sup, *(float(np.asarray(ex[k])) for k in ("h", "s", "rho", "u")),
+                      h_s_out=isentropic_exhaust_enthalpy(fl, sup, p_exh))
+    if memo:
+        if len(_POINTS) >= _POINTS_MAX:
+            _POINTS.clear()
+        _POINTS[key] = ps
+    return ps
+
+
 def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_supply: float = 10e5,
              rpm: float = 600.0, inlet: str | None = None, T_supply: float | None = None,
              p_exhaust: float | None = None, open_deg: float | None = None, close_deg: float | None = None,
@@ -177,7 +221,8 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     enabled = parse_losses(losses)
     if wall not in WALL_MODES:
         raise InputError("wall", wall, "fixed or balance")
-    fl, p_exhaust, sup = check_conditions(fluid, p_supply, T_supply, p_exhaust, superheat)
+    pts = point_states(fluid, p_supply, T_supply, p_exhaust, superheat)
+    fl, p_exhaust, sup = pts.fluid, pts.p_exhaust, pts.supply
     spec = geometry if isinstance(geometry, MachineSpec) else load_machine(geometry)
     if calibrated:
         spec = spec.for_inlet(inlet)
@@ -222,15 +267,16 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
         default = " (this machine's default model; without wall heat, --losses leakage,friction, it runs)" \
             if heat_model is None and not from_file else ""
         raise InputError(model_field, e.value, e.allowed + default) from None
-    ex_ref = fl.state_pT(p_exhaust, sup.T)
     reservoirs = {
         "supply": {"p": p_supply, "h": sup.h, "s": sup.s},
-        # the exhaust reservoir's own state matters only for back-flow into the chambers
-        "exhaust": {"p": p_exhaust, "h": float(np.asarray(ex_ref["h"])), "s": float(np.asarray(ex_ref["s"]))},
+        # the exhaust reservoir's own state matters only for back-flow into the chambers (none at the validation
+        # points: that state at the exhaust's saturated vapour instead moved no indicated torque by over 1e-4,
+        # twenty-fourth session)
+        "exhaust": {"p": p_exhaust, "h": pts.exhaust_h, "s": pts.exhaust_s},
     }
     mach, supply_paths, exhaust_paths, labels = build_arrays(sm, rpm * 2 * math.pi / 60.0, reservoirs, hm, hpar)
     # start every chamber at the exhaust pressure and supply temperature: emptied, not yet cooled
-    rho0, u0 = float(np.asarray(ex_ref["rho"])), float(np.asarray(ex_ref["u"]))
+    rho0, u0 = pts.exhaust_rho, pts.exhaust_u
     V0 = sm.V[:, 0]
     y0 = np.concatenate([rho0 * V0, rho0 * V0 * u0, np.zeros(sm.n_ch)])
     friction = {k: values[k] for k in FRICTION_PARAMS if k in values}
@@ -245,7 +291,7 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
         rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
         wall_note = (f"the wall is at the default {T_w:.2f} K ({rule}): {spec.label} has no [wall_balance] to solve "
                      "its heat balance with (--T-wall imposes another)")
-    return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=isentropic_exhaust_enthalpy(fl, sup, p_exhaust),
+    return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=pts.h_s_out,
                 mach=mach, supply_paths=supply_paths, exhaust_paths=exhaust_paths, labels=labels, y0=y0,
                 enabled=enabled, leak_names=leak_names, T_wall=T_w,
                 heat_model=model_name if heat_on else None, friction_params=friction, wall_solved=solved,

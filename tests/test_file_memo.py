@@ -161,3 +161,29 @@ def test_a_user_machine_sample_is_shared_read_only_and_made_again_when_its_file_
     p.write_text(text.replace(close, edited))
     d = sample(3000.0)
     assert d.V is not a.V and not all(np.array_equal(pd.CA, pa.CA) for pa, pd in zip(a.paths, d.paths))
+
+
+def test_point_states_are_memoised_by_fluid_and_numbers_and_errors_are_not(monkeypatch):
+    """assemble.point_states: a repeated point is the same record, equal to a fresh computation; a bad point
+    raises every time; a fluid whose table is another object (built again) is looked up afresh."""
+    import pytest
+
+    from expander_sim import assemble as asm
+    from expander_sim.errors import InputError
+    from expander_sim.fluids import get_fluid
+
+    asm._POINTS.clear()
+    a = asm.point_states("nitrogen", 5e5, 300.0, 1e5)
+    assert asm.point_states("nitrogen", 5e5, 300.0, 1e5) is a
+    asm._POINTS.clear()
+    fresh = asm.point_states("nitrogen", 5e5, 300.0, 1e5)
+    assert fresh is not a and fresh == a
+    assert asm.point_states("nitrogen", 6e5, 300.0, 1e5).supply.p == 6e5
+    for _ in range(2):
+        with pytest.raises(InputError, match="p"):
+            asm.point_states("nitrogen", 0.5e5, 300.0, 1e5)  # below the exhaust pressure
+    other = get_fluid("nitrogen")
+    clone = type(other).__new__(type(other))
+    clone.__dict__.update(other.__dict__)
+    monkeypatch.setattr(asm, "get_fluid", lambda name: clone)
+    assert asm.point_states("nitrogen", 5e5, 300.0, 1e5).fluid is clone
