@@ -70,6 +70,22 @@ def _state_pT_vec(tab, p, T):
 
 
 @njit(cache=True, fastmath=False)
+def _bisect_s(tab, p, a, b, target, by_h):
+    """The entropy in [a, b] [J/kg/K] at which the (p, s) table's temperature (``by_h`` False) or enthalpy (True)
+    reaches ``target``, both rising with s at fixed p [Pa], by bisection to 1e-13 of s."""
+    for _ in range(200):
+        m = 0.5 * (a + b)
+        r = ps_all_called(tab, p, m)
+        if (r[1] if by_h else r[2]) > target:
+            b = m
+        else:
+            a = m
+        if b - a <= 1e-13 * abs(b) + 1e-14:
+            break
+    return 0.5 * (a + b)
+
+
+@njit(cache=True, fastmath=False)
 def _state_pT_one(tab, p, T):
     """One single-phase state from (p, T) by bisection in s on the (p, s) table (T(p, s) is monotone):
     (rho [kg/m3], u [J/kg], h [J/kg], s [J/kg/K], status 0, or 1 outside the table)."""
@@ -86,16 +102,7 @@ def _state_pT_one(tab, p, T):
     if not (Tk >= T_lo - 1e-9 * T_lo and Tk <= T_hi + 1e-9 * T_hi):
         st = 1
         Tk = T_lo
-    a, b = s_lo, s_hi
-    for _ in range(200):
-        m = 0.5 * (a + b)
-        if ps_all_called(tab, pk, m)[2] > Tk:
-            b = m
-        else:
-            a = m
-        if b - a <= 1e-13 * abs(b) + 1e-14:
-            break
-    s = 0.5 * (a + b)
+    s = _bisect_s(tab, pk, s_lo, s_hi, Tk, False)
     rho, h, TT, x, rs, st2 = ps_all_called(tab, pk, s)
     return rho, h - pk / rho, h, s, st
 
@@ -110,16 +117,7 @@ def _T_ph_one(tab, p, h):
     s_lo, s_hi = _s_bounds(tab, np.log(p), False)
     if not (h >= ps_all_called(tab, p, s_lo)[1] and h <= ps_all_called(tab, p, s_hi)[1]):
         return np.nan, 1
-    a, b = s_lo, s_hi
-    for _ in range(200):
-        m = 0.5 * (a + b)
-        if ps_all_called(tab, p, m)[1] > h:
-            b = m
-        else:
-            a = m
-        if b - a <= 1e-13 * abs(b) + 1e-14:
-            break
-    return ps_all_called(tab, p, 0.5 * (a + b))[2], 0
+    return ps_all_called(tab, p, _bisect_s(tab, p, s_lo, s_hi, h, True))[2], 0
 
 
 @njit(cache=True, fastmath=False)

@@ -146,8 +146,9 @@ class User(Builder):
     @staticmethod
     def sample(spec, op, inlet, theta, cyc) -> SampledMachine:
         try:
-            key = pickle.dumps((spec.label, spec.name, spec.data, sorted((k, p.value) for k, p in spec.calibration.items()),
-                                inlet, theta.size, float(cyc)), protocol=5)
+            calibration = sorted((k, p.value) for k, p in spec.calibration.items())
+            key = pickle.dumps((spec.label, spec.name, spec.data, calibration, inlet, theta.size, float(cyc)),
+                               protocol=5)
         except Exception:  # noqa: BLE001 - data that does not pickle: sampled every time
             key = None
         sm = _SAMPLES.get(key) if key is not None else None
