@@ -218,3 +218,17 @@ def test_a_cycle_too_stiff_for_explicit_steps_goes_on_linearly_implicit_from_whe
     implicit = api.run_case(**kw, settings=SolverSettings(method="stiff"))
     assert auto.torque_indicated_Nm == pytest.approx(implicit.torque_indicated_Nm, rel=1e-4)
     assert auto.mass_flow_kg_s == pytest.approx(implicit.mass_flow_kg_s, rel=1e-4)
+
+
+@pytest.mark.slow
+def test_a_case_held_up_by_step_noise_is_tightened_before_it_settles_on_a_wrong_point():
+    """A PDSim piston on air at 1 rpm: with the tolerances cut only after 25 unsettled cycles the cycles settled
+    first on a point whose mass flow was 22.5 % low, reported converged (twenty-fourth session); cut after 10
+    (SolverSettings.stall_cycles) the answer is that of a run 10 times tighter on the stiff steps, which itself is
+    within 0.4 % of one at rtol 1e-7 and 1 deg steps."""
+    kw = dict(geometry="pdsim_piston", fluid="air", p_supply=10e5, rpm=1.0)
+    r = api.run_case(**kw)
+    ref = api.run_case(**kw, settings=SolverSettings(rtol_stiff=3e-6))
+    assert r.converged and ref.converged
+    assert r.mass_flow_kg_s == pytest.approx(ref.mass_flow_kg_s, rel=0.01)
+    assert r.torque_indicated_Nm == pytest.approx(ref.torque_indicated_Nm, rel=0.005)

@@ -19,6 +19,10 @@ from .symmetry import rotational_symmetry
 
 #: the largest count a setting may hold: the kernels take them as 64-bit integers
 MAX_COUNT = 10**15
+#: the most times the stall test cuts the step tolerances by 3 (3^-7 ~ 1/2200: a tolerance of 1e-5 to 5e-9). A case
+#: that never settles, as one with no net flow, runs on to max_cycles at that tightness rather than cutting until the
+#: steps exhaust the right-hand-side budget (the 25-cycle stall test reached 7 cuts in the default 200 cycles)
+MAX_STALL_CUTS = 7
 
 
 @dataclass(frozen=True)
@@ -43,7 +47,14 @@ class SolverSettings:
     # Anderson acceleration of the cycle-to-cycle map of the chamber states (the gas left in a clearance
     # volume makes plain repetition converge only geometrically, ~0.4 per cycle)
     accelerate: bool = True
-    stall_cycles: int = 25      # cycles without convergence after which the tolerances are cut by 3
+    # cycles without convergence after which the step tolerances are cut by 3 (again after as many more): a case
+    # still unsettled then is held up by the steps' cycle-to-cycle noise, and at 25 some settled on a wrong point
+    # first (a PDSim piston on air at 1 rpm, its mass flow 22.5 % low against a fine reference, reported
+    # converged; at 10: +0.03 %). Over a 288-case sample (every machine, both fluids, 100-4000 rpm, 3-20 bar,
+    # losses on and off), 10 against 25: 13 % fewer right-hand sides, 2141 cycles against 2590, every case that
+    # moved closer to a fine reference (rtol 1e-7, 1 deg steps); cases settled within 10 cycles unchanged
+    # (twenty-fourth session)
+    stall_cycles: int = 10
     # settle a machine whose n chambers repeat every cycle / n (the Wankel) on windows of cycle / n with the
     # chambers relabelled between them (solver/symmetry.py): the same steady state for 1/n of the cycles
     symmetric: bool = True
@@ -203,6 +214,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     sym = rotational_symmetry(mach, supply, exhaust) if settings.symmetric else None
     turns = 0.0  # cycles integrated (a window is 1/n of one)
     windows = 0  # integrations (the stall test counts them)
+    stall_cuts = 0  # tolerance cuts by the stall test
     first_rhs = 0  # right-hand sides spent in the first cycle (its explicit budget)
     while True:
         y[lay.accumulators] = 0.0
@@ -327,10 +339,11 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             if not resettled:
                 tighten /= 10.0
             continue
-        if not converged and windows % (settings.stall_cycles * per_cycle) == 0:
+        if not converged and windows % (settings.stall_cycles * per_cycle) == 0 and stall_cuts < MAX_STALL_CUTS:
             # still not settled: the step-to-step noise of the tolerance is above the convergence
             # tolerances (fast, starved cases); integrate more tightly from here on
             tighten /= 3.0
+            stall_cuts += 1
             anderson.reset()
             prev = None
         if settings.accelerate and not changed:
