@@ -433,14 +433,24 @@ def test_ctrl_c_inside_a_cycle_kernel_is_an_interrupt_not_a_traceback():
     import signal
     import time
 
-    # a slow single run (~6 s): the interrupt lands inside a cycle kernel
-    cmd = [sys.executable, "-m", "expander_sim.cli", "run", "--geometry", "wankel", "--inlet", "solenoid", "--fluid",
-           "steam", "--p", "10bar", "--rpm", "5", "--losses", "heat"]
+    # a slow single run, about 4 s of cycles after ~1 s of start-up: the interrupt lands inside a cycle kernel. (The
+    # Wankel solenoid case at 5 rpm this used to run now ends with a solver error 3.3 s after its start, and a
+    # fixed 3 s wait raced it.) The signal goes once the child has spent 1.5 s of CPU, past its imports
+    cmd = [sys.executable, "-m", "expander_sim.cli", "run", "--geometry", "pdsim_piston", "--fluid", "air", "--p",
+           "10bar", "--rpm", "1"]
     # a suite started in the background inherits SIGINT ignored, and so would the child: give it the default,
     # so that Python installs its KeyboardInterrupt handler as in a terminal
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                          env={**os.environ}, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(3.0)
+    tick = os.sysconf("SC_CLK_TCK")
+    t0 = time.monotonic()
+    while p.poll() is None and time.monotonic() - t0 < 60.0:
+        with open(f"/proc/{p.pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        if (int(fields[11]) + int(fields[12])) / tick >= 1.5:  # utime + stime
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, "the run ended before it could be interrupted: the case is too fast for this test"
     p.send_signal(signal.SIGINT)
     _out, err = p.communicate(timeout=60)
     assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err
