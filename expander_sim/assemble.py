@@ -167,7 +167,7 @@ def check_conditions(fluid: str, p_supply: float, T_supply: float | None = None,
 
 
 @dataclass(frozen=True)
-class _PointStates:
+class PointStates:
     """An operating point's fluid states that depend only on its fluid and pressures: the checked conditions
     (:func:`check_conditions`), the exhaust reservoir's state at the supply temperature and the isentropic exhaust
     enthalpy."""
@@ -185,23 +185,22 @@ class _PointStates:
 #: the point states of the conditions run in this process, by the fluid as named and the numbers: a sweep over speed
 #: or a fit's evaluations repeat them (three table inversions, 0.2 ms of a 2 ms case); a fluid whose table was built
 #: again (another Fluid object) is looked up afresh
-_POINTS: dict[tuple, _PointStates] = {}
+_POINTS: dict[tuple, PointStates] = {}
 _POINTS_MAX = 4096
 
 
 def point_states(fluid: str, p_supply: float, T_supply: float | None = None, p_exhaust: float | None = None,
-                 superheat: float | None = None) -> _PointStates:
-    """:func:`check_conditions` and the states derived from them (:class:`_PointStates`), each checked as there."""
-    fl = get_fluid(fluid)
+                 superheat: float | None = None) -> PointStates:
+    """:func:`check_conditions` and the states derived from them (:class:`PointStates`), each checked as there."""
     key = (fluid, p_supply, T_supply, p_exhaust, superheat)
     memo = all(v is None or type(v) is float for v in key[1:]) and isinstance(fluid, str)  # noqa: E721
     if memo:
         known = _POINTS.get(key)
-        if known is not None and known.fluid is fl:
+        if known is not None and known.fluid is get_fluid(fluid):
             return known
     fl, p_exh, sup = check_conditions(fluid, p_supply, T_supply, p_exhaust, superheat)
     ex = fl.state_pT(p_exh, sup.T)
-    ps = _PointStates(fl, p_exh, sup, *(float(np.asarray(ex[k])) for k in ("h", "s", "rho", "u")),
+    ps = PointStates(fl, p_exh, sup, *(float(np.asarray(ex[k])) for k in ("h", "s", "rho", "u")),
                       h_s_out=isentropic_exhaust_enthalpy(fl, sup, p_exh))
     if memo:
         if len(_POINTS) >= _POINTS_MAX:

@@ -277,7 +277,8 @@ class Fluid:
 
     def h_pT(self, p: float, T: float) -> float:
         """Enthalpy [J/kg] of one single-phase state (p [Pa], T [K]): :meth:`state_pT`'s, without its array
-        handling (a root search in T calls it a dozen times). Raises InputError as state_pT does."""
+        handling (for a caller that needs one number, many times). Raises InputError as state_pT does. The inverse,
+        T from (p, h), is :meth:`T_ph`."""
         if type(p) is float and type(T) is float:  # noqa: E721 - the common call: no conversions (20 us of 25)
             h, st = _state_pT_one(self.table, p, T)[2::2]
             if not st:
