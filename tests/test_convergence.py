@@ -232,3 +232,42 @@ def test_a_case_held_up_by_step_noise_is_tightened_before_it_settles_on_a_wrong_
     assert r.converged and ref.converged
     assert r.mass_flow_kg_s == pytest.approx(ref.mass_flow_kg_s, rel=0.01)
     assert r.torque_indicated_Nm == pytest.approx(ref.torque_indicated_Nm, rel=0.005)
+
+
+def test_a_state_driven_out_of_the_table_by_the_step_errors_is_integrated_again_more_tightly():
+    """A Wankel on steam at 30 rpm, no losses: under the stiff steps at the default rtol_stiff the step errors, each
+    within the tolerance, added up over ~2e4 steps of the first window and heated a chamber pushing out on its
+    exhaust port (1.2 bar) from 494 to 773 K, out of the table, a solver error (twenty-fifth session). The cycles
+    are now run again from the start 10 times tighter (driver.MAX_TABLE_RETRIES) and settle on the answer of a
+    run at rtol_stiff 3e-7 (itself within 0.002 % of one at explicit rtol 1e-7 and 1 deg steps)."""
+    kw = dict(geometry="wankel", inlet="solenoid", fluid="steam", p_supply=10e5, rpm=30.0, losses="none")
+    r = api.run_case(**kw)
+    ref = api.run_case(**kw, settings=SolverSettings(method="stiff", rtol_stiff=3e-7))
+    assert r.converged and ref.converged
+    assert r.torque_indicated_Nm == pytest.approx(ref.torque_indicated_Nm, rel=1e-3)
+    assert r.mass_flow_kg_s == pytest.approx(ref.mass_flow_kg_s, rel=1e-3)
+
+
+def test_a_state_that_leaves_the_table_at_every_tolerance_is_still_reported(monkeypatch):
+    """The retries are bounded: an integration that leaves the table every time ends in the solver error after
+    MAX_TABLE_RETRIES more tries, each 10 times tighter."""
+    import expander_sim.solver.driver as driver
+    from expander_sim.errors import SolverError
+
+    seen = []
+    real = driver.integrate_cycle
+
+    def always_out(*args):
+        seen.append(args[4])  # rtol
+        out = list(real(*args))
+        out[5] = 1  # status: a state left the table
+        return tuple(out)
+
+    always_out.overloads = real.overloads
+    monkeypatch.setattr(driver, "integrate_cycle", always_out)
+    monkeypatch.setattr(driver, "_left_table", lambda *a: "left the table (test)")
+    with pytest.raises(SolverError, match="left the table"):
+        api.run_case(geometry="uniflow", fluid="nitrogen", p_supply=5e5, rpm=300.0, losses="none",
+                     settings=SolverSettings(method="explicit"))
+    rt = SolverSettings().rtol
+    assert seen == pytest.approx([rt * 10.0 ** -i for i in range(driver.MAX_TABLE_RETRIES + 1)])

@@ -23,6 +23,13 @@ MAX_COUNT = 10**15
 #: that never settles, as one with no net flow, runs on to max_cycles at that tightness rather than cutting until the
 #: steps exhaust the right-hand-side budget (the 25-cycle stall test reached 7 cuts in the default 200 cycles)
 MAX_STALL_CUTS = 7
+#: the most times the cycles are run again from their start state, with the step tolerances cut by 10, after a state
+#: left the property table, before that is reported. Step errors each within the tolerance can add up, one-signed, over
+#: ~2e4 steps of a slow cycle: a Wankel on steam at 30 rpm heated a chamber pushing out on its exhaust port (1.2 bar)
+#: from 494 to 773 K in its first two windows under the stiff steps at rtol_stiff 3e-5, where the explicit steps and
+#: the stiff ones at 3e-6 keep it at 494 K and settle within 0.002 % of a fine reference (rtol 1e-7, 1 deg steps). A
+#: state that leaves the table at every tolerance (an over-expansion below its lowest pressure) is still reported
+MAX_TABLE_RETRIES = 2
 
 
 @dataclass(frozen=True)
@@ -190,6 +197,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     lay = Layout(n, k)
     y = np.zeros(lay.size)
     y[lay.controlled] = y0_chambers
+    y_initial = y.copy()
     scale_abs = settings.atol_scale * settings.rtol * reference_scales(mach, rho_ref, e_ref)
     max_step = np.radians(settings.max_step_deg)
     n_out = max(int(round(np.degrees(mach.cycle) / settings.out_step_deg)), 8)
@@ -215,6 +223,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     turns = 0.0  # cycles integrated (a window is 1/n of one)
     windows = 0  # integrations (the stall test counts them)
     stall_cuts = 0  # tolerance cuts by the stall test
+    table_retries = 0  # integrations run again, more tightly, after a state left the table (MAX_TABLE_RETRIES)
     first_rhs = 0  # right-hand sides spent in the first cycle (its explicit budget)
     while True:
         y[lay.accumulators] = 0.0
@@ -263,6 +272,18 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
             h = h_new
             left = settings.max_rhs - total_rhs
             cap = left
+        if status == 1 and table_retries < MAX_TABLE_RETRIES:
+            # the cycles again from the start state, more tightly: the state that left the table may have drifted
+            # there over the integrations before this one
+            table_retries += 1
+            tighten /= 10.0
+            anderson.reset()
+            total_steps += n_steps
+            y = y_initial.copy()
+            h = h_cycle
+            prev = last = None
+            converged, final, recorded = False, False, 0  # a recording under way settles again first
+            continue
         h = h_new
         turns += share
         windows += 1
