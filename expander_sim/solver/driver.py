@@ -223,7 +223,7 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
     turns = 0.0  # cycles integrated (a window is 1/n of one)
     windows = 0  # integrations (the stall test counts them)
     stall_cuts = 0  # tolerance cuts by the stall test
-    table_retries = 0  # integrations run again, more tightly, after a state left the table (MAX_TABLE_RETRIES)
+    table_retries = 0  # times the cycles went back to the start state, tighter, after a state left the table
     first_rhs = 0  # right-hand sides spent in the first cycle (its explicit budget)
     while True:
         y[lay.accumulators] = 0.0
