@@ -155,11 +155,18 @@ def _no_exhaust_temperature(fl, p: float, h: float, m_out: float) -> str:
     except InputError:
         above = True
     if above:
-        return (f"the net exhaust flow's mean enthalpy ({h / 1e3:.4g} kJ/kg) lies above the fluid table's top at "
-                f"{p / 1e5:.4g} bar ({T_max:.4g} K): the net flow ({m_out:.3g} kg per cycle) is too small against the "
-                "flows out and back for a mean exhaust state (its mean enthalpy is kept: no exhaust temperature)")
+        return _tiny_net_flow(h, f"lies above the fluid table's top at {p / 1e5:.4g} bar ({T_max:.4g} K)", m_out,
+                              "no exhaust temperature")
     return (f"the net exhaust flow's mean enthalpy ({h / 1e3:.4g} kJ/kg) lies below the table's coldest gas at "
             f"{p / 1e5:.4g} bar: no exhaust temperature (its mean enthalpy is kept)")
+
+
+def _tiny_net_flow(h: float, where: str, m_out: float, lost: str) -> str:
+    """The exhaust note of a net flow whose mean enthalpy [J/kg] means no state (``where`` it lies, what is
+    ``lost`` with it): a net flow tiny against the flows out and back through the exhaust."""
+    return (f"the net exhaust flow's mean enthalpy ({h / 1e3:.4g} kJ/kg) {where}: the net flow ({m_out:.3g} kg per "
+            "cycle) is too small against the flows out and back for a mean exhaust state (its mean enthalpy is "
+            f"kept: {lost})")
 
 
 def loss_figures(res: CycleResult, case: Case) -> dict:
@@ -202,9 +209,8 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
     h_out, note = exhaust_enthalpy(res)
     x_out, ex_phase = exhaust_state(case.fluid, op.p_exhaust, h_out) if h_out is not None else (None, "reversed")
     if ex_phase == "none":
-        note = (f"the net exhaust flow's mean enthalpy ({h_out / 1e3:.4g} kJ/kg) is below the saturated liquid's at "
-                f"{op.p_exhaust / 1e5:.4g} bar: the net flow ({res.m_out_kg:.3g} kg per cycle) is too small against "
-                "the flows out and back for a mean exhaust state (its mean enthalpy is kept: no dryness)")
+        note = _tiny_net_flow(h_out, f"is below the saturated liquid's at {op.p_exhaust / 1e5:.4g} bar", res.m_out_kg,
+                              "no dryness")
     T_out = (exhaust_temperature(case.fluid, op.p_exhaust, h_out, ex_phase)
              if h_out is not None and ex_phase != "none" else None)
     if T_out is None and h_out is not None and ex_phase in ("superheated", "single-phase"):
