@@ -266,7 +266,8 @@ def test_a_state_that_leaves_the_table_at_every_tolerance_is_still_reported(monk
     always_out.overloads = real.overloads
     monkeypatch.setattr(driver, "integrate_cycle", always_out)
     monkeypatch.setattr(driver, "_left_table", lambda *a: "left the table (test)")
-    with pytest.raises(SolverError, match="left the table"):
+    with pytest.raises(SolverError, match=r"left the table \(test\); the same with the cycles run again from their start "
+                                          r"state at 10 and 100 times tighter step tolerances$"):
         api.run_case(geometry="uniflow", fluid="nitrogen", p_supply=5e5, rpm=300.0, losses="none",
                      settings=SolverSettings(method="explicit"))
     rt = SolverSettings().rtol

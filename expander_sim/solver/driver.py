@@ -290,9 +290,12 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         cycles = int(np.ceil(turns - 1e-9))
         total_steps += n_steps
         if status == 1:
+            tried = ("; the same with the cycles run again from their start state at "
+                     + " and ".join(f"{10 ** i:g}" for i in range(1, table_retries + 1))
+                     + " times tighter step tolerances") if table_retries else ""
             raise SolverError(_left_table(tab, integrate, (tab, m_run, 0.0, y_start, rtol,
                                                           scale_abs * (rtol / settings.rtol), h_cycle, max_step, n_out),
-                                          cap))
+                                          cap) + tried)
         if status == 2 or not np.all(np.isfinite(y_end)):
             raise SolverError("integration step collapsed (stiff or unphysical state); check the machine data")
         figs = _cycle_figures(y_start, y_end, lay, supply, exhaust, dh_s)
