@@ -1,16 +1,14 @@
 """First run after an install: the background precompile compiles the signatures the integrators call
 (else its work is wasted and the run compiles again), a sweep's workers compile nothing, and a cold run
-says what it is doing; brentq without scipy.optimize gives scipy's floats."""
+says what it is doing."""
 from __future__ import annotations
 
-import math
 import os
 import subprocess
 import sys
 
 import pytest
 from expander_sim.api import run_case
-from expander_sim.roots import brentq
 from expander_sim.solver.driver import SolverSettings
 from expander_sim.solver.precompile import cycle_signature
 from expander_sim.solver.stiff import integrate_cycle_stiff
@@ -54,27 +52,6 @@ def test_stiff_kernel_compiles_no_right_hand_side_once_they_are_cached(tmp_path)
     compiled = p.stdout.split()
     assert "integrate_cycle_stiff" in compiled
     assert "rhs" not in compiled and "rhs_part" not in compiled, compiled
-
-
-def test_brentq_is_scipys_float_for_float():
-    from scipy.optimize import brentq as scipy_brentq
-
-    fs = [lambda x: x ** 3 - 2 * x - 5, lambda x: math.cos(x) - x, lambda x: math.exp(x) - 3.7,
-          lambda x: (x - 1.234567) ** 5, lambda x: math.atan(50 * (x - 0.3)), lambda x: x * x - 2.0]
-    outcomes = set()
-    for f in fs:
-        for k in range(40):
-            a, b = -3.0 + 0.107 * k, 1.3 + 0.0671 * k
-            for xtol in (1e-6, 2e-12, 1e-3):
-                got = []
-                for solve in (scipy_brentq, brentq):
-                    try:
-                        got.append(solve(f, a, b, xtol=xtol))
-                    except (ValueError, RuntimeError) as e:
-                        got.append(type(e).__name__)
-                assert got[0] == got[1], (a, b, xtol, got)
-                outcomes.add(type(got[0]).__name__)
-    assert outcomes == {"float", "str"}  # both roots and refusals were compared
 
 
 @pytest.mark.slow

@@ -30,6 +30,9 @@ MAX_STALL_CUTS = 7
 #: the stiff ones at 3e-6 keep it at 494 K and settle within 0.002 % of a fine reference (rtol 1e-7, 1 deg steps). A
 #: state that leaves the table at every tolerance (an over-expansion below its lowest pressure) is still reported
 MAX_TABLE_RETRIES = 2
+#: what the solver error of a state that left the table adds: it is raised only once every retry has left it too
+_RETRIED = ("; the same with the cycles run again from their start state at "
+            + " and ".join(f"{10 ** i:g}" for i in range(1, MAX_TABLE_RETRIES + 1)) + " times tighter step tolerances")
 
 
 @dataclass(frozen=True)
@@ -290,12 +293,9 @@ def solve_cycles(tab, mach: MachineArrays, y0_chambers: np.ndarray, supply: list
         cycles = int(np.ceil(turns - 1e-9))
         total_steps += n_steps
         if status == 1:
-            tried = ("; the same with the cycles run again from their start state at "
-                     + " and ".join(f"{10 ** i:g}" for i in range(1, table_retries + 1))
-                     + " times tighter step tolerances") if table_retries else ""
             raise SolverError(_left_table(tab, integrate, (tab, m_run, 0.0, y_start, rtol,
                                                           scale_abs * (rtol / settings.rtol), h_cycle, max_step, n_out),
-                                          cap) + tried)
+                                          cap) + _RETRIED)
         if status == 2 or not np.all(np.isfinite(y_end)):
             raise SolverError("integration step collapsed (stiff or unphysical state); check the machine data")
         figs = _cycle_figures(y_start, y_end, lay, supply, exhaust, dh_s)
