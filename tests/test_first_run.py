@@ -25,8 +25,9 @@ def test_precompile_signature_is_the_stiff_drivers_call():
 _STIFF_ON_CACHED_RHS = """
 from numba.core import event
 from expander_sim.solver.precompile import compile_kernel
+from expander_sim.solver.kernel import rhs_part
 compile_kernel("rhs")
-compile_kernel("jacobian")
+print(len(rhs_part.signatures))
 names = []
 class Seen(event.Listener):
     def on_start(self, ev):
@@ -44,12 +45,15 @@ print(" ".join(names))
 @pytest.mark.slow
 @pytest.mark.coldstart
 def test_stiff_kernel_compiles_no_right_hand_side_once_they_are_cached(tmp_path):
-    # the precompiled signatures must be the ones the stiff kernel calls, else it compiles them again
+    # the precompiled signatures must be the ones the stiff kernel calls, else it compiles them again; and one:
+    # a literal argument (kernel.rhs passing -1 or False) made Numba compile rhs_part twice, 30-47 s of a
+    # fresh install's first run
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     p = subprocess.run([sys.executable, "-c", _STIFF_ON_CACHED_RHS], env=env, capture_output=True, text=True,
                        timeout=900)
     assert p.returncode == 0, p.stderr
-    compiled = p.stdout.split()
+    n_specialisations, *compiled = p.stdout.split()
+    assert n_specialisations == "1"
     assert "integrate_cycle_stiff" in compiled
     assert "rhs" not in compiled and "rhs_part" not in compiled, compiled
 

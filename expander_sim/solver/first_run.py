@@ -2,7 +2,7 @@
 most of a fresh install's first run. Say so on stderr and how long it takes, and share the work between
 two cores: a second process (:mod:`.precompile`) compiles the chamber right-hand side and then the
 explicit cycle kernel while this one builds the property table, compiles the property kernels and then
-the stiff cycle kernel (its Jacobian's one-chamber right-hand side first; the stages' right-hand side it
+the stiff cycle kernel (the right-hand side, one specialisation for its stages and its Jacobian alike, it
 loads once the second process has cached it, instead of compiling it again).
 
 A sweep's parent does all of it before its pool forks (:func:`prepare`), so that its workers load the
@@ -103,7 +103,6 @@ def _compile_stiff_here() -> None:
     from .precompile import compile_kernel
 
     with _notice("the stiff cycle kernel", STIFF_COMPILE_ESTIMATE_S):
-        compile_kernel("jacobian")
         _background.wait_for("rhs")
         compile_kernel("stiff")
 

@@ -260,7 +260,10 @@ def rhs(tab, mach, theta, y, f, st, flows, nodes):
     """dy/dtheta of the state vector (layout in the module docstring). Returns the table status.
 
     ``st`` (n_ch, N_COL), ``flows`` (n_paths,) and ``nodes`` (:func:`new_node_cache`) are work arrays."""
-    return rhs_part(tab, mach, theta, y, f, st, flows, nodes, -1, False)
+    # typed, not literal, "every chamber" arguments: Numba compiles rhs_part once, for this call and the stiff
+    # Jacobian's one-chamber calls alike. Literal -1 and False made it a second specialisation with those
+    # branches folded away: 2-5 % less time a right-hand side, 30-47 s more compile on a fresh install
+    return rhs_part(tab, mach, theta, y, f, st, flows, nodes, np.int64(-1), np.bool_(False))
 
 
 @njit(cache=True, inline="always")

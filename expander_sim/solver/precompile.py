@@ -2,13 +2,12 @@
 expander_sim.solver.precompile [KERNEL ...]`` (:data:`KERNELS`, default all, in that order), printing each
 name on stdout once its compile is cached. The first run after an install starts this for ``rhs`` and
 ``explicit`` in a second process (:mod:`.first_run`) while it builds its property table, compiles the
-property kernels and then ``jacobian`` and ``stiff`` itself.
+property kernels and then ``stiff`` itself.
 
-``rhs`` is the chamber right-hand side as every integrator stage calls it (:func:`.kernel.rhs`: Numba
-specialises :func:`.kernel.rhs_part` on its literal "every chamber" arguments, which folds the one-chamber
-branches away: without it the explicit cases of benches/bench_solver.py took 6-15 % more CPU); ``jacobian`` is the one-chamber right-hand
-side of the stiff kernel's Jacobian (rhs_part on typed arguments). Each is most of its integrator's compile
-time; with ``rhs`` cached, the stiff kernel loads it instead of compiling it again.
+``rhs`` is the chamber right-hand side (:func:`.kernel.rhs_part`, one specialisation: the integrators' stages
+call it for every chamber through :func:`.kernel.rhs`, the stiff kernel's Jacobian for one chamber, both on
+typed arguments). It is most of each integrator's compile time; with it cached, each integrator loads it
+instead of compiling it again.
 
 The signatures are those of the driver's calls (:func:`expander_sim.solver.driver.solve_cycles`), built
 from typed stand-ins: Numba keys its cache on argument types only (dtype, rank, layout), not on sizes.
@@ -25,7 +24,7 @@ from .explicit import integrate_cycle
 from .kernel import MachineArrays, rhs, rhs_part
 from .stiff import integrate_cycle_stiff
 
-KERNELS = ("rhs", "explicit", "jacobian", "stiff")
+KERNELS = ("rhs", "explicit", "stiff")
 _RANKS = {"ru_blk": 2, "ru_bnd": 4, "ru_F": 5, "ps_blk": 2, "ps_bnd": 4, "ps_F": 5, "sp_F": 3, "st_F": 3}
 _INT_ARRAYS = ("path_a", "path_b", "heat_model")
 
@@ -60,23 +59,17 @@ def cycle_signature() -> tuple:
 
 
 def rhs_signature() -> tuple:
-    """Numba argument types of the integrators' ``rhs`` calls."""
+    """Numba argument types of every ``rhs_part`` call (:func:`.kernel.rhs`'s and the stiff kernel's)."""
     tab, mach = _tables()
     a1, a2 = np.zeros(1), np.zeros((1, 1))
-    return tuple(typeof(a) for a in (tab, mach, 0.0, a1, a1, a2, a1, a2))
-
-
-def jacobian_signature() -> tuple:
-    """Numba argument types of the stiff kernel's ``rhs_part`` call (one chamber: typed, not literal)."""
-    return rhs_signature() + (typeof(np.int64(0)), typeof(np.bool_(False)))
+    return tuple(typeof(a) for a in (tab, mach, 0.0, a1, a1, a2, a1, a2, np.int64(0), np.bool_(False)))
 
 
 def compile_kernel(name: str) -> None:
     """Compile (or load from the disk cache) kernel ``name`` of :data:`KERNELS`."""
     if name == "rhs":
-        rhs.compile(rhs_signature())
-    elif name == "jacobian":
-        rhs_part.compile(jacobian_signature())
+        rhs_part.compile(rhs_signature())
+        rhs.compile(rhs_signature()[:-2])
     elif name == "explicit":
         integrate_cycle.compile(cycle_signature())
     elif name == "stiff":
