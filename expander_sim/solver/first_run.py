@@ -28,10 +28,11 @@ from .stiff import integrate_cycle_stiff
 _PACKAGE_PARENT = str(Path(__file__).resolve().parents[2])
 
 #: compile time of the right-hand side plus the explicit cycle kernel, in one process, on this project's
-#: reference 2-core machine [s]
-COMPILE_ESTIMATE_S = 45.0
-#: compile time of the stiff cycle kernel with the stages' right-hand side already cached, same machine [s]
-STIFF_COMPILE_ESTIMATE_S = 35.0
+#: reference 2-core machine [s] (33 + 5 s, twenty-sixth session)
+COMPILE_ESTIMATE_S = 40.0
+#: this process's wait for the right-hand side after the property table and kernels, plus the stiff cycle
+#: kernel's compile on it, same machine [s] (16 s measured)
+STIFF_COMPILE_ESTIMATE_S = 20.0
 
 
 class _Background:
