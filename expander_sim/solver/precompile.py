@@ -59,17 +59,23 @@ def cycle_signature() -> tuple:
 
 
 def rhs_signature() -> tuple:
-    """Numba argument types of every ``rhs_part`` call (:func:`.kernel.rhs`'s and the stiff kernel's)."""
+    """Numba argument types of the integrators' :func:`.kernel.rhs` calls."""
     tab, mach = _tables()
     a1, a2 = np.zeros(1), np.zeros((1, 1))
-    return tuple(typeof(a) for a in (tab, mach, 0.0, a1, a1, a2, a1, a2, np.int64(0), np.bool_(False)))
+    return tuple(typeof(a) for a in (tab, mach, 0.0, a1, a1, a2, a1, a2))
+
+
+def rhs_part_signature() -> tuple:
+    """Numba argument types of every :func:`.kernel.rhs_part` call (``rhs``'s and the stiff kernel's): the
+    chamber selection typed, not literal."""
+    return rhs_signature() + (typeof(np.int64(0)), typeof(np.bool_(False)))
 
 
 def compile_kernel(name: str) -> None:
     """Compile (or load from the disk cache) kernel ``name`` of :data:`KERNELS`."""
     if name == "rhs":
-        rhs_part.compile(rhs_signature())
-        rhs.compile(rhs_signature()[:-2])
+        rhs_part.compile(rhs_part_signature())
+        rhs.compile(rhs_signature())
     elif name == "explicit":
         integrate_cycle.compile(cycle_signature())
     elif name == "stiff":
