@@ -150,6 +150,8 @@ def test_plan_errors_name_the_key(tmp_path):
     for text, field in (('dryness_wieght = 2.5\n', "joint_fit.toml: dryness_wieght"),
                         ('mass_flow_weight = nan\n', "joint_fit.toml: mass_flow_weight"),
                         ('mass_flow_weight = -3\n', "joint_fit.toml: mass_flow_weight"),
+                        ('prior_weight = -1\n', "joint_fit.toml: prior_weight"),
+                        ('prior_weight = "yes"\n', "joint_fit.toml: prior_weight"),
                         ('fit_brake = "yes"\n', "joint_fit.toml: fit_brake"),
                         ('[[members]]\npair = "uniflow/solenoid"\nfit = ["stem:10"]\n', "joint_fit.toml: members[0].fit"),
                         ('[[members]]\npair = "uniflow/solenoid"\nfitt = ["steam:10"]\n', "joint_fit.toml: members[0].fitt"),
@@ -252,3 +254,36 @@ def test_fit_says_whether_it_converged_or_spent_its_budget(monkeypatch):
     assert done["x"][0] == pytest.approx(0.3, abs=1e-3)
     short = calibrate.solve(["a"], lo, hi, x0, pts, lambda r, v: v, jobs=1, max_evals=2)
     assert short["stopped"] == "budget" and short["evaluations"] == 2
+
+
+def test_prior_holds_a_direction_the_points_do_not_fix_at_the_a_priori_values(monkeypatch):
+    # one point whose torque is 0.2 + a + b fixes a + b = 0.7 and nothing else. Without a prior the fit ends where
+    # its path leaves it (from the start (0.6, 0), about (0.63, 0.07)); with the prior about (0.2, 0.3)
+    # it ends at the point of the line nearest the a priori values, (0.3, 0.4): both parameters have one range,
+    # so one prior variance, and the prior's pull on a + b is small against the point's
+    import numpy as np
+
+    from expander_sim.validation import calibrate
+
+    row = {"machine": "m", "inlet": "i", "fluid": "nitrogen", "p_supply_bar": 10.0, "rpm": 300}
+
+    def point(args):
+        _machine, _row, params, *_start = args
+        return {"torque": 0.2 + params["a"] + params["b"], "state": None}
+
+    monkeypatch.setattr(calibrate, "_evaluate", point)
+    pts = [{"kind": "torque", "row": row, "meas": 0.9, "scale": 0.9, "weight": 1.0}]
+    lo, hi, x0 = np.zeros(2), np.ones(2), np.array([0.6, 0.0])
+    free = calibrate.solve(["a", "b"], lo, hi, x0, pts, lambda r, v: v, jobs=1, max_evals=60)
+    held = calibrate.solve(["a", "b"], lo, hi, x0, pts, lambda r, v: v, jobs=1, max_evals=60,
+                           prior=(np.array([0.2, 0.3]), 1.0))
+    assert free["x"][0] > 0.5 and sum(free["x"]) == pytest.approx(0.7, abs=1e-3)
+    assert held["x"] == pytest.approx([0.3, 0.4], abs=0.02)
+    assert sum(held["x"]) == pytest.approx(0.7, abs=5e-3)
+
+
+def test_plan_reads_the_prior_weight(plan, tmp_path):
+    p = tmp_path / "joint_fit.toml"
+    p.write_text('prior_weight = 0.5\n[[members]]\npair = "uniflow/solenoid"\nfit = ["steam:10"]\n')
+    got = joint.load_plan(p)
+    assert got.prior_weight == 0.5 and got.without(("uniflow", "solenoid", "steam", 10.0)).prior_weight == 0.5

@@ -235,7 +235,7 @@ def calibrate(machine: str, inlet: str, jobs: int | None = None, max_evals: int 
 def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts: list[dict],
           run_params: Callable[[dict, dict], dict], jobs: int | None = None, scheduler: str | None = None,
           max_evals: int = 60, progress: Callable | None = None, fit_line: bool = False,
-          executor: Executor | None = None) -> dict:
+          executor: Executor | None = None, prior: tuple[np.ndarray, float] | None = None) -> dict:
     """Bounded soft-L1 least squares of the points ``pts`` over the parameters ``names`` (module docstring).
 
     ``run_params(row, values)`` gives the calibration overrides a point's run takes from the parameter
@@ -243,6 +243,13 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
     evaluation runs every distinct operating point once, on ``jobs`` workers or a dask ``scheduler``.
     ``fit_line``: the exhaust line's UA (:mod:`.sqa_line`) is fitted too, profiled out of the dryness points
     in closed form at each evaluation (it enters nothing else), and returned as ``line_ua``.
+    ``prior``: (centre, weight), a Gaussian prior on each parameter about its a priori value (``centre``, the
+    files' values) with the variance (hi - lo)^2 / 12 of the uniform prior over its range that the prediction
+    intervals assume (uncertainty.covariance), so that the fit and its covariance come from one posterior: one
+    residual per parameter, ROBUST_SCALE sqrt(12 weight) (x - centre) / (hi - lo), at the fit's robust scale.
+    A direction the points do not fix (two leaks that trade) then stays near the a priori values instead of
+    wandering wherever the optimiser's path leaves it; a parameter the points do fix hardly feels it (moved
+    across its whole range it costs what one point missing its +-5 % gate by 3.5 times does).
     Returns the best values seen (``x``), their cost, simulated figures (``sims``), the evaluations and why
     the fit stopped (``stopped``: "tolerance", least_squares' own test, or "budget", ``max_evals`` spent:
     then the values depend on the path the fit took, not only on the data)."""
@@ -281,6 +288,8 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
                 sims.append(None if run is None else run[p["kind"]])
         r = np.array([p["weight"] * ((s - p["meas"]) / p["scale"] if s is not None else 10.0)
                       for p, s in zip(pts, sims)])
+        if prior_w:
+            r = np.concatenate([r, prior_w * (np.clip(z, 0.0, 1.0) - z_prior)])
         n_eval[0] += 1
         f2 = ROBUST_SCALE ** 2  # the soft-L1 cost least_squares minimises (reported and kept as "best")
         cost = float(np.sum(2.0 * f2 * (np.sqrt(1.0 + r ** 2 / f2) - 1.0)))
@@ -307,6 +316,8 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
                                    ua_lo, ua_hi)
 
     z0 = (x0 - lo) / (hi - lo)
+    z_prior = z0 if prior is None else (np.asarray(prior[0], float) - lo) / (hi - lo)
+    prior_w = 0.0 if prior is None or prior[1] <= 0 else ROBUST_SCALE * math.sqrt(12.0 * prior[1])
     try:
         # robust loss: a point the physics cannot reach (an outlier of tens of percent) must not drag
         # every other point out of the +-5 % band; residuals below ~5 % count as plain least squares

@@ -67,6 +67,8 @@ class JointPlan:
     dryness_weight: float
     path: Path
     fit_brake: bool = True
+    # the weight of the parameters' prior in the fit (calibrate.solve, ``prior``): 0 none, 1 the intervals' own
+    prior_weight: float = 0.0
 
     def names(self) -> list[str]:
         """The joint parameter names, valves first: ``<valve>.<name>``, ``<machine>.<name>``."""
@@ -86,7 +88,7 @@ class JointPlan:
                 powers = tuple(s for s in m.max_power if keep(m.machine, m.inlet, *s))
                 ms.append(Member(m.machine, m.inlet, series, powers))
         return JointPlan(tuple(ms), self.valve_parameters, self.machine_parameters, self.targets,
-                         self.mass_flow_weight, self.dryness_weight, self.path, self.fit_brake)
+                         self.mass_flow_weight, self.dryness_weight, self.path, self.fit_brake, self.prior_weight)
 
     def only_fluid(self, fluid: str) -> "JointPlan":
         """The plan with only the series of ``fluid`` (cross-validation: fit on nitrogen only, predict steam)."""
@@ -130,7 +132,8 @@ _PLANS: dict[tuple[str, int, int], JointPlan] = {}
 
 
 #: the keys of joint_fit.toml, and of each [[members]] entry
-PLAN_KEYS = ("targets", "fit_brake", "mass_flow_weight", "dryness_weight", "valves", "machines", "members")
+PLAN_KEYS = ("targets", "fit_brake", "mass_flow_weight", "dryness_weight", "prior_weight", "valves", "machines",
+             "members")
 MEMBER_KEYS = ("pair", "fit", "max_power")
 
 
@@ -145,7 +148,8 @@ def _read_plan(path: Path) -> JointPlan:
     targets = str(d.get("targets", "measured"))
     if targets not in TARGETS:
         raise InputError(f"{label}: targets", targets, " or ".join(TARGETS))
-    weights = [check_range(f"{label}: {k}", d.get(k, 0.0), 0.0, 100.0) for k in ("mass_flow_weight", "dryness_weight")]
+    weights = [check_range(f"{label}: {k}", d.get(k, 0.0), 0.0, 100.0)
+               for k in ("mass_flow_weight", "dryness_weight", "prior_weight")]
     fit_brake = d.get("fit_brake", True)
     if not isinstance(fit_brake, bool):
         raise InputError(f"{label}: fit_brake", fit_brake, "true or false")
@@ -179,7 +183,7 @@ def _read_plan(path: Path) -> JointPlan:
             if not (isinstance(ps, list) and all(isinstance(x, str) and x for x in ps)):
                 raise InputError(f"{label}: {sec}.{name}.parameters", ps, "a list of calibration parameter names")
         params.append({n: tuple(b.get("parameters", [])) for n, b in blocks.items()})
-    return JointPlan(tuple(members), params[0], params[1], targets, weights[0], weights[1], path, fit_brake)
+    return JointPlan(tuple(members), params[0], params[1], targets, weights[0], weights[1], path, fit_brake, weights[2])
 
 
 def pair_uses_valve(spec, inlet: str, valve: str) -> bool:
@@ -294,8 +298,11 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     if write:  # a file the fit could not write back is said now, not after the fit's minutes
         for f in joint_files(plan):
             writable("calibrate --joint", f)
+    # the prior is about the files' a priori values, whatever the fit starts from
+    prior = (np.array([pars[n].value for n in names]), plan.prior_weight) if plan.prior_weight > 0 else None
     best = solve(names, lo, hi, x0, pts, run_params_for(plan), jobs=jobs, scheduler=scheduler,
-                 max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0, executor=executor)
+                 max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0, executor=executor,
+                 prior=prior)
     values = {n: float(v) for n, v in zip(names, best["x"])}
     report = {"joint": True, "parameters": values, "evaluations": best["evaluations"], "stopped": best["stopped"],
               "cost": best["cost"],
@@ -303,7 +310,7 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
               "members": [m.label for m in plan.members], "targets": plan.targets,
               "series": [f"{m.label}:{f}:{p:g}" for m in plan.members for f, p in m.series],
               "mass_flow_weight": plan.mass_flow_weight, "dryness_weight": plan.dryness_weight,
-              "points": report_points(pts, best["sims"])}
+              "prior_weight": plan.prior_weight, "points": report_points(pts, best["sims"])}
     if write:
         write_joint(plan, report)
     return report
@@ -317,7 +324,9 @@ def write_joint(plan: JointPlan, report: dict) -> None:
     vals = report["parameters"]
     edits: dict = {}  # every file's new text, written all at once at the end (all or none of them)
     head = (f"joint fit of {', '.join(report['members'])} ({plan.path.name}; targets {plan.targets}, mass flow "
-            f"weight {plan.mass_flow_weight:g}, dryness weight {plan.dryness_weight:g}); {report['evaluations']} "
+            f"weight {plan.mass_flow_weight:g}, dryness weight {plan.dryness_weight:g}"
+            + (f", prior weight {plan.prior_weight:g}, its residuals in the cost" if plan.prior_weight > 0 else "")
+            + f"); {report['evaluations']} "
             f"evaluations, soft-L1 cost {report['cost']:.4g}")
     for m in plan.members:
         spec = load_machine(m.machine)
