@@ -282,7 +282,7 @@ def test_prior_holds_a_direction_the_points_do_not_fix_at_the_a_priori_values(mo
     assert sum(held["x"]) == pytest.approx(0.7, abs=5e-3)
 
 
-def test_plan_reads_the_prior_weight(plan, tmp_path):
+def test_plan_reads_the_prior_weight(tmp_path):
     p = tmp_path / "joint_fit.toml"
     p.write_text('prior_weight = 0.5\n[[members]]\npair = "uniflow/solenoid"\nfit = ["steam:10"]\n')
     got = joint.load_plan(p)

@@ -316,8 +316,10 @@ def solve(names: list[str], lo: np.ndarray, hi: np.ndarray, x0: np.ndarray, pts:
                                    ua_lo, ua_hi)
 
     z0 = (x0 - lo) / (hi - lo)
-    z_prior = z0 if prior is None else (np.asarray(prior[0], float) - lo) / (hi - lo)
-    prior_w = 0.0 if prior is None or prior[1] <= 0 else ROBUST_SCALE * math.sqrt(12.0 * prior[1])
+    prior_w, z_prior = 0.0, None  # no prior residuals without a prior or at weight 0
+    if prior is not None and prior[1] > 0:
+        prior_w = ROBUST_SCALE * math.sqrt(12.0 * prior[1])
+        z_prior = (np.asarray(prior[0], float) - lo) / (hi - lo)
     try:
         # robust loss: a point the physics cannot reach (an outlier of tens of percent) must not drag
         # every other point out of the +-5 % band; residuals below ~5 % count as plain least squares

@@ -19,7 +19,7 @@ block, each machine's to its members' ``[calibrated.<inlet>]`` blocks (calibrate
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -87,8 +87,7 @@ class JointPlan:
             if series:
                 powers = tuple(s for s in m.max_power if keep(m.machine, m.inlet, *s))
                 ms.append(Member(m.machine, m.inlet, series, powers))
-        return JointPlan(tuple(ms), self.valve_parameters, self.machine_parameters, self.targets,
-                         self.mass_flow_weight, self.dryness_weight, self.path, self.fit_brake, self.prior_weight)
+        return replace(self, members=tuple(ms))
 
     def only_fluid(self, fluid: str) -> "JointPlan":
         """The plan with only the series of ``fluid`` (cross-validation: fit on nitrogen only, predict steam)."""
@@ -298,8 +297,8 @@ def calibrate_joint(plan: JointPlan | None = None, jobs: int | None = None, sche
     if write:  # a file the fit could not write back is said now, not after the fit's minutes
         for f in joint_files(plan):
             writable("calibrate --joint", f)
-    # the prior is about the files' a priori values, whatever the fit starts from
-    prior = (np.array([pars[n].value for n in names]), plan.prior_weight) if plan.prior_weight > 0 else None
+    # the prior is about the files' a priori values, whatever the fit starts from (weight 0: none, calibrate.solve)
+    prior = (np.array([pars[n].value for n in names]), plan.prior_weight)
     best = solve(names, lo, hi, x0, pts, run_params_for(plan), jobs=jobs, scheduler=scheduler,
                  max_evals=max_evals, progress=progress, fit_line=plan.dryness_weight > 0, executor=executor,
                  prior=prior)
