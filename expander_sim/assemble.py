@@ -239,7 +239,9 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     leak_names: list[str] = []
     if "leakage" in enabled:
         sm, leak_names = _with_leak_paths(sm, values)
-    model_name = heat_model or spec.data.get("losses", {}).get("heat_model") or default_model(sm.info.kind)
+    # "" is a name (refused below), not "the default"
+    model_name = heat_model if heat_model is not None else (spec.data.get("losses", {}).get("heat_model")
+                                                            or default_model(sm.info.kind))
     heat_on = bool(enabled & {"heat", "condensation"})
     # a model named by the machine file is reported under its key, not as the --heat-model flag; the default one,
     # named by neither, under the flag that would choose another

@@ -269,18 +269,20 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     from .api import sweep
     from .assemble import check_conditions
     from .fluids import resolve_name
-    from .machine import RPM_RANGE, load_machine
-    from .parameter import check_range
+    from .machine import load_machine
     from .progress import Progress
     from .sweep_store import SweepStore, case_key
 
     base = _case_kwargs(a)
-    fluids = a.fluid or ["steam"]
+    # a fluid named twice (steam, water, Water: one CoolProp fluid) is one fluid, under the first name given (the
+    # rows' keys keep that name, so a table resumes as before)
+    named: dict[str, str] = {}
+    for f in a.fluid or ["steam"]:
+        named.setdefault(resolve_name(f), f)
+    fluids = list(named.values())
     pressures = [parse_quantity(p, "pressure", "p") for p in (a.p or ["10bar"])]
     spec = load_machine(a.geometry)  # once: its tested speeds and the digest of its files below
     speeds = _speeds(a, spec)
-    for s in speeds:
-        check_range("rpm", s, *RPM_RANGE, unit="rpm")
     from .executor import check_jobs, check_scheduler
 
     if a.scheduler is not None:  # before the table's header goes out
@@ -354,12 +356,17 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     return 0 if failures == 0 else 3
 
 
-def _speeds(a: argparse.Namespace, spec) -> list[float]:
-    """``--rpm`` (a range or list) or, without it, the speeds the thesis tested the machine's inlet at [rpm]."""
+def _speeds(a: argparse.Namespace, spec, runs: bool = True) -> list[float]:
+    """``--rpm`` (a range or list) or, without it, the speeds the thesis tested the machine's inlet at [rpm];
+    ``runs``: each the speed of a run, inside the one rpm range (else a base machine's speed, any > 0: scale's
+    piston-speed rule runs each size at its own)."""
+    from .machine import RPM_RANGE
+    from .parameter import check_range
+
     speeds = parse_range(a.rpm, "speed", "rpm") if a.rpm is not None else list(spec.tested_rpm(a.inlet))
+    lo, hi = RPM_RANGE if runs else (0.0, math.inf)
     for s in speeds:
-        if not s > 0:
-            raise InputError("rpm", s, "speeds > 0 rpm")
+        check_range("rpm", s, lo, hi, unit="rpm", lo_open=not runs)
     return speeds
 
 
@@ -391,6 +398,14 @@ def cmd_optimise(a: argparse.Namespace) -> int:
     if ex:
         exhaust_start = (ex.get("exhaust_open_deg"), ex.get("exhaust_close_deg"))
     geometry = kw.pop("geometry")
+    if a.inlet_only:
+        from .machine import load_machine
+        from .machine.builders import BUILDERS
+
+        spec = load_machine(geometry)
+        if not getattr(BUILDERS.get(spec.type), "commanded_exhaust", False):
+            raise InputError("inlet-only", True, f"only on a machine with a commanded exhaust valve (counterflow); "
+                             f"{spec.name} ({spec.type}) has none, so its inlet alone is optimised without it")
     opt = optimise_timing(geometry, a.fluid, parse_quantity(a.p, "pressure", "p"),
                           parse_quantity(a.rpm, "speed", "rpm"), objective=a.objective,
                           max_evaluations=a.max_evaluations, flat_deg=a.flatness, start=start,
@@ -433,6 +448,10 @@ def cmd_scale(a: argparse.Namespace) -> int:
     from .scaling.similarity import scale_data, scale_factor, displacement_of
     from .scaling.toml_out import SCALED_BY, write_machine
 
+    for flag, v, what in (("objective", a.objective, "what the timing re-optimised at each point maximises"),
+                          ("max-evaluations", a.max_evaluations, "the simulations each re-optimisation may take")):
+        if v is not None and not a.optimise:  # read only by the re-optimisation: a silent no-op otherwise
+            raise InputError(flag, v, f"a value only with --optimise ({what})")
     spec = load_machine(a.geometry)
     sizes = _parse_sizes(a.sizes)
     if a.write_only and a.write_machine is None:
@@ -443,7 +462,7 @@ def cmd_scale(a: argparse.Namespace) -> int:
     base.pop("geometry")
     fluids = a.fluid or ["steam"]
     pressures = [parse_quantity(p, "pressure", "p") for p in (a.p or ["10bar"])]
-    speeds = _speeds(a, spec)
+    speeds = _speeds(a, spec, runs=a.rule == "rpm")
     if a.out is not None:
         check_output_path("out", a.out)  # before the study runs, so no finished point is lost
         check_replaceable("out", a.out, ",".join(study.CSV_COLUMNS[:3]), "a table an earlier expsim scale wrote")
@@ -472,8 +491,9 @@ def cmd_scale(a: argparse.Namespace) -> int:
             sys.stderr.write(f"expsim: wrote {out}\n")
         if a.write_only:
             return 0
-    tasks = study.plan(spec, sizes, fluids, pressures, speeds, rule=a.rule, objective=a.objective,
-                       optimise=a.optimise, case=base, max_evaluations=a.max_evaluations,
+    tasks = study.plan(spec, sizes, fluids, pressures, speeds, rule=a.rule, objective=a.objective or "power",
+                       optimise=a.optimise, case=base,
+                       max_evaluations=30 if a.max_evaluations is None else a.max_evaluations,
                        friction_rule=a.friction_rule)
     bar = Progress(len(tasks), "scale", quiet=a.quiet)
 
@@ -535,14 +555,14 @@ def _add_scaling_commands(sub) -> None:
     s.add_argument("--rule", default="piston-speed", choices=("piston-speed", "rpm"),
                    help="piston-speed: --rpm lists the base machine's speeds and each size runs at equal "
                    "mean piston speed; rpm: every size at the listed speeds")
-    s.add_argument("--objective", default="power", choices=("power", "efficiency"),
-                   help="what --optimise maximises")
+    s.add_argument("--objective", default=None, choices=("power", "efficiency"),
+                   help="what --optimise maximises (default power)")
     s.add_argument("--friction-rule", default="pnh", choices=("pnh", "fmep"),
                    help="how friction scales: pnh, the Patton-Nitschke-Heywood rubbing terms at equal mean piston "
                    "speed (default on slider-crank machines), or fmep, the base machine's fmep at every size "
                    "(docs/SCALING.md)")
     s.add_argument("--optimise", action="store_true", help="re-optimise the inlet timing at every point")
-    s.add_argument("--max-evaluations", type=int, default=30, help="with --optimise: simulations per point at "
+    s.add_argument("--max-evaluations", type=int, default=None, help="with --optimise: simulations per point at "
                    "most (default 30)")
     s.add_argument("--out", default=None, help="CSV file of the records")
     s.add_argument("--plots", default=None, metavar="DIR", help="write PNG plots to DIR")

@@ -52,6 +52,8 @@ def check_output_path(flag: str, path: str, directory: bool = False) -> None:
         if not os.access(p, os.W_OK):
             raise InputError(flag, path, "a directory this user can write to")
         return
+    if str(path).endswith(("/", os.sep)):  # Path() drops the slash: "t.csv/" would be written as the file t.csv
+        raise InputError(flag, path, "a file path (a trailing slash names a directory)")
     parent = p.resolve().parent
     if not parent.is_dir():
         raise InputError(flag, path, f"a file in an existing directory ({parent} does not exist)")

@@ -334,6 +334,41 @@ def test_sweep_runs_a_repeated_point_once(tmp_path, capsys):
 
 
 
+def test_sweep_runs_a_fluid_named_twice_once(tmp_path, capsys):
+    """steam, water and Water are one CoolProp fluid: one row, under the first name (an outside probe had three)."""
+    out = tmp_path / "f.csv"
+    rc, _o, err = run_cli(["sweep", "--geometry", "uniflow", "--fluid", "steam", "--fluid", "water", "--fluid", "Water",
+                           "--rpm", "600", "--jobs", "1", "--quiet", "--out", str(out)], capsys)
+    assert rc == 0, err
+    assert len(out.read_text().splitlines()) == 2
+
+
+@pytest.mark.parametrize("args,fragment", [
+    # read only with --optimise: silently no-ops before (an outside probe)
+    (["scale", "--geometry", "uniflow", "--p", "10bar", "--rpm", "600", "--sizes", "0.1l", "--objective",
+      "efficiency"], "objective: 'efficiency' is not allowed; expected a value only with --optimise"),
+    (["scale", "--geometry", "uniflow", "--p", "10bar", "--rpm", "600", "--sizes", "0.1l", "--max-evaluations", "4"],
+     "max-evaluations: 4 is not allowed; expected a value only with --optimise"),
+    # a machine without a commanded exhaust valve optimises its inlet alone anyway
+    (["optimise", "--geometry", "uniflow", "--p", "10bar", "--rpm", "600", "--inlet-only"],
+     "inlet-only: True is not allowed; expected only on a machine with a commanded exhaust valve"),
+    # an empty name is no model (it ran as the machine's default)
+    (["run", "--geometry", "uniflow", "--p", "10bar", "--rpm", "600", "--heat-model", ""],
+     "heat-model: '' is not allowed; expected one of"),
+])
+def test_a_flag_that_would_change_nothing_is_refused(args, fragment, capsys):
+    rc, _o, err = run_cli(args, capsys)
+    assert rc == 2 and fragment in _one_line(err), err
+
+
+def test_sweep_out_with_a_trailing_slash_is_refused(tmp_path, capsys):
+    """``--out t.csv/`` names a directory; it was written as the file t.csv."""
+    target = tmp_path / "t.csv"
+    rc, _o, err = run_cli(["sweep", "--geometry", "uniflow", "--rpm", "600", "--out", f"{target}/"], capsys)
+    assert rc == 2 and "a trailing slash names a directory" in _one_line(err)
+    assert not target.exists()
+
+
 def test_a_negative_value_with_a_unit_is_a_value_not_an_option(capsys):
     rc, out, err = run_cli(["run", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "300", "--open", "-10deg",
                             "--json"], capsys)

@@ -74,6 +74,18 @@ def _breaks(name: str) -> list:
             ("unknown key", lambda d: d["geometry"].__setitem__("colour", "red"), "geometry.colour",
              "a key of [geometry]"),
             ("missing section", lambda d: d.pop("geometry"), "geometry", "'missing'"),
+            # a table's unit is never converted: another one than the key's would be misread (an outside probe:
+            # bore_mm = { value = 18, unit = "in" } ran as 18 mm)
+            ("table with another unit", lambda d: d["geometry"].__setitem__(k, {"value": d["geometry"][k],
+                                                                               "unit": "in"}),
+             f"geometry.{k}.unit", f"'in' is not allowed; expected '{key_of(t, 'geometry', k).unit}'"),
+            ("calibration entry with another unit", lambda d: d.setdefault("calibration", {}).__setitem__(
+                "h_cond", {"value": 1e4, "min": 2e3, "max": 2e4, "unit": "W/cm2/K"}), "calibration.h_cond.unit",
+             "'W/cm2/K' is not allowed"),
+            # another machine's seal: read by no model of this one (a uni-flow has no apex seal)
+            ("another machine's seal parameter", lambda d: d.setdefault("calibration", {}).__setitem__(
+                "Cd_ring" if t == "wankel" else "Cd_apex", {"value": 0.5, "min": 0.1, "max": 1.0}),
+             f"calibration.{'Cd_ring' if t == 'wankel' else 'Cd_apex'}", f"a key of [calibration] of a {t} machine"),
         ]
     else:
         out += [
@@ -86,6 +98,15 @@ def _breaks(name: str) -> list:
             ("out of range", lambda d: d.__setitem__("info", {"bore_mm": 1e5}), "info.bore_mm", "(0, 10000] mm"),
             ("unknown key", lambda d: d.__setitem__("cycle_degs", 360), "cycle_degs", "a key of a user machine"),
             ("missing section", lambda d: d.pop("chambers"), "chambers", "'missing'"),
+            ("reference case with an unknown key", lambda d: d["reference_case"].__setitem__("colour", "red"), "reference_case.colour",
+             "a key of [reference_case]"),
+            ("reference case at a bad speed", lambda d: d["reference_case"].__setitem__("rpm", -1.0), "reference_case.rpm",
+             "-1.0 is not allowed; expected [1, 30000] rpm"),
+            ("reference case of an unknown fluid", lambda d: d["reference_case"].__setitem__("fluid", "unobtainium"),
+             "reference_case.fluid", "'unobtainium' is not allowed"),
+            ("a seal parameter on a user machine", lambda d: d.setdefault("calibration", {}).__setitem__(
+                "ring_gap_m", {"value": 5e-6, "min": 1e-6, "max": 3e-5}), "calibration.ring_gap_m",
+             "a key of [calibration] of a user machine"),
         ]
     out += [
         ("top-level typo", lambda d: d.__setitem__("inlet", d.pop("inlets")), "inlet", "a key of a"),
@@ -96,6 +117,9 @@ def _breaks(name: str) -> list:
             "h_cond", {"value": 1e4, "min": 2e3, "max": 1e9}), "calibration.h_cond.max", "[2000, 50000]"),
         ("unknown heat model", lambda d: d.setdefault("losses", {}).__setitem__("heat_model", "magic"),
          "losses.heat_model", "one of woschni"),
+        ("wall balance table with another unit", lambda d: d.__setitem__("wall_balance", {
+            "outer_area_m2": {"value": 200.0, "unit": "cm2"}, "outer_diameter_m": 0.03, "emissivity": 0.2,
+            "UA_mount_W_K": 0.1}), "wall_balance.outer_area_m2.unit", "'cm2' is not allowed; expected 'm2'"),
         ("wall balance key dropped", lambda d: d.__setitem__("wall_balance", {"outer_area_m2": 0.02,
                                                                               "outer_diameter_m": 0.03,
                                                                               "emissivity": 0.2}),
@@ -363,6 +387,13 @@ VALVE_BREAKS = [
      "a valve with a reference_valve takes d_orifice_mm and Cd from it"),
     ("injector", "flow ratio out of range", _set("calibration.flow_ratio.max", 20.0), "calibration.flow_ratio.max",
      "(0, 10]"),
+    # read by no model: an injector's orifice is its reference valve's, scaled by flow_ratio (an outside probe: an
+    # injector file's own d_orifice_mm = 0.2 ran at the solenoid's 2.5 mm), and a valve of its own has no ratio
+    ("injector", "orifice of its own", _set("calibration.d_orifice_mm", {"value": 0.2, "min": 0.1, "max": 1.0}),
+     "calibration.d_orifice_mm", "takes d_orifice_mm and Cd from its reference valve (solenoid)"),
+    ("solenoid", "flow ratio without a reference", _set("calibration.flow_ratio", {"value": 0.5, "min": 0.1,
+                                                                                   "max": 1.0}),
+     "calibration.flow_ratio", "this valve has none"),
 ]
 
 
@@ -523,3 +554,15 @@ def test_a_calibrated_value_out_of_range_names_its_file_and_section(tmp_path, mo
     with pytest.raises(InputError) as e:
         run_case(geometry="uniflow", fluid="nitrogen", params={"h_cond": 1e9})
     assert e.value.field == "params.h_cond"
+
+
+def test_machine_entry_for_a_parameter_its_valve_does_not_read(tmp_path):
+    """A uni-flow's [calibration.injector_d_orifice_mm]: the injector's orifice is the solenoid's scaled by its
+    flow_ratio, so the entry would change nothing; refused naming it (an outside probe ran it unchanged)."""
+    d = copy.deepcopy(_data("uniflow"))
+    d["calibration"]["injector_d_orifice_mm"] = {"value": 0.1, "min": 0.05, "max": 1.0}
+    with pytest.raises(InputError) as e:
+        _load(tmp_path, "uniflow", d)
+    assert e.value.field == "uniflow.toml: calibration.injector_d_orifice_mm", str(e.value)
+    assert "from its reference valve (solenoid)" in str(e.value) and "\n" not in str(e.value)
+

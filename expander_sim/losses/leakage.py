@@ -55,6 +55,12 @@ LEAKAGE_PARAMS: dict[str, Parameter] = {
     "Cd_seat": Parameter(0.6, 0.1, 1.0, "-", ""),
 }
 
+# the parameters each machine's seals read (a user machine lists its own paths: none)
+_PISTON = ("ring_gap_m", "Cd_ring", "seat_gap_m", "seat_diameter_m", "Cd_seat")
+PARAMS_OF = {"wankel": ("apex_gap_m", "apex_closure_per_100K", "Cd_apex", "side_gap_m", "side_closure_per_100K",
+                        "Cd_side"),
+             "uniflow": _PISTON, "counterflow": _PISTON, "user": ()}
+
 # the inlet whose closed seat leaks when the user names none
 _DEFAULT_INLET = {MachineKind.UNIFLOW: "solenoid", MachineKind.COUNTERFLOW: "solenoid", MachineKind.WANKEL: "port"}
 # the machine information each seal model reads

@@ -58,6 +58,8 @@ REL_TOL = 0.005
 
 # keys of a machine file's [wall_balance] section
 WALL_BALANCE_KEYS = ("outer_area_m2", "outer_diameter_m", "emissivity", "UA_mount_W_K")
+#: the unit each is read in (a table's ``unit``, if given, must be it)
+WALL_BALANCE_UNITS = {"outer_area_m2": "m2", "outer_diameter_m": "m", "emissivity": "-", "UA_mount_W_K": "W/K"}
 
 
 def air_properties(T: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

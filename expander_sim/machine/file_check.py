@@ -7,15 +7,17 @@ import math
 import re
 
 from ..errors import InputError
+from ..fluids import resolve_name
 from ..parameter import check_range, is_number
 from ..losses.friction import FRICTION_PARAMS
 from ..losses.leakage import LEAKAGE_PARAMS
-from ..losses.wall_balance import WALL_BALANCE_KEYS, outer_surface  # its keys and ranges
+from ..losses.leakage import PARAMS_OF as LEAKAGE_PARAMS_OF
+from ..losses.wall_balance import WALL_BALANCE_KEYS, WALL_BALANCE_UNITS, outer_surface  # its keys and ranges
 from ..losses.wall_params import HEAT_PARAMS, REQUIRES, WALL_PARAMS  # REQUIRES: the heat model names
 from .locations import timings_dir
-from .schema import (ALL, CALIBRATE_KEYS, CALIBRATION_ENTRY, DELAY_KEYS, Key, NUMBER_TABLE, ONE_OF, RPM_RANGE,
-                     SECTIONS, TOP, USER_ITEMS, USER_LAWS, VALVE_NEEDS, VALVE_NEEDS_OWN, VALVE_NEEDS_REFERENCED,
-                     VALVE_PARAMETERS, VALVE_TOP, _is, _unknown, check_number,
+from .schema import (ALL, CALIBRATE_KEYS, CALIBRATION_ENTRY, DELAY_KEYS, Key, NUMBER_TABLE, ONE_OF, REFERENCE_CASE,
+                     RPM_RANGE, SECTIONS, TOP, USER_ITEMS, USER_LAWS, VALVE_NEEDS, VALVE_NEEDS_OWN,
+                     VALVE_NEEDS_REFERENCED, VALVE_PARAMETERS, VALVE_TOP, _is, _unknown, check_number, check_unit,
                      key_of, known_keys)
 
 RESERVOIRS = ("supply", "exhaust")  # the path ends of a user machine that are not chambers
@@ -85,6 +87,13 @@ def check_machine_file(label: str, data: dict) -> None:
         raise InputError(f"{label}: inlets", inlets, "a non-empty list such as [\"solenoid\", \"port\"]")
     if t == "user":
         _check_user(label, data)
+        if "reference_case" in data:
+            ref = data["reference_case"]
+            _check_keys(f"{label}: reference_case", ref, REFERENCE_CASE, "[reference_case]")
+            try:
+                resolve_name(ref["fluid"])
+            except InputError as e:
+                raise InputError(f"{label}: reference_case.fluid", e.value, e.allowed) from None
     if not all(isinstance(s, str) and s for s in data.get("valve_files", [])):
         raise InputError(f"{label}: valve_files", data["valve_files"], "a list of valve names such as [\"solenoid\"]")
     cal = data.get("calibration") or {}
@@ -169,6 +178,7 @@ def _check_wall_balance(label: str, data: dict) -> None:
     for k, v in data["wall_balance"].items():
         if isinstance(v, dict):
             _unknown(f"{label}: wall_balance.{k}", v, NUMBER_TABLE, "a number table")
+            check_unit(f"{label}: wall_balance.{k}.unit", v, WALL_BALANCE_UNITS[k])
     try:
         outer_surface(data)
     except InputError as e:  # its own label is generic: name the file
@@ -191,10 +201,13 @@ def _check_tables(label: str, data: dict, inlets: list[str]) -> None:
                              f"{RPM_RANGE[1]:g}] rpm")
 
 
-def loss_parameters() -> dict:
-    """Calibration name -> the loss model's Parameter (default and physical range)."""
-
-    return {**{k: WALL_PARAMS[v] for k, v in HEAT_PARAMS.items()}, **LEAKAGE_PARAMS, **FRICTION_PARAMS}
+def loss_parameters(t: str | None = None) -> dict:
+    """Calibration name -> the loss model's Parameter (default and physical range); with the machine type ``t``
+    only those its models read: its own seals' (a uni-flow has no apex seal), and no friction on a user machine
+    (its file describes no rubbing parts). The wall's are every machine's: --heat-model chooses among them."""
+    seals = LEAKAGE_PARAMS if t is None else {k: LEAKAGE_PARAMS[k] for k in LEAKAGE_PARAMS_OF[t]}
+    friction = FRICTION_PARAMS if t != "user" else {}
+    return {**{k: WALL_PARAMS[v] for k, v in HEAT_PARAMS.items()}, **seals, **friction}
 
 
 def calibration_names(data: dict, t: str) -> list[str]:
@@ -202,7 +215,7 @@ def calibration_names(data: dict, t: str) -> list[str]:
     parameters and its valves' parameters prefixed by the valve name (``solenoid_Cd``)."""
     names = [k for s in ("geometry", "operation", "valves") for k in known_keys(t, s)
              if key_of(t, s, k).kind == "number"]
-    names += list(loss_parameters())
+    names += list(loss_parameters(t))
     valves = list(data.get("valve_files") or []) + ([data["exhaust_valve"]] if data.get("exhaust_valve") else [])
     names += [f"{v}_{p}" for v in dict.fromkeys(valves) for p in VALVE_PARAMETERS]
     return list(dict.fromkeys(names))
@@ -229,14 +242,19 @@ def _check_calibration(label: str, data: dict, t: str) -> None:
                 if isinstance(sec, dict) and name in sec:  # both: the calibration's value is the one that runs
                     raise InputError(f"{label}: {s}.{name}", sec[name], f"a number set in one place only "
                                      f"([calibration.{name}] sets it too, and its value is the one a run takes)")
-        par = loss_parameters().get(name)
+        units = [key_of(t, s, name).unit for s in ("geometry", "operation", "valves") if name in known_keys(t, s)]
+        par = loss_parameters(t).get(name)
         if par is not None:  # a loss model's parameter: inside the model's physical range
             for k in ("min", "max", "value"):
                 check_range(f"{where}.{k}", d[k], par.min, par.max, unit="" if par.unit == "-" else par.unit)
+            units.append(par.unit)
         vpar = _valve_param(name, data, with_exhaust=True)
         if vpar is not None:  # a valve's parameter set by the machine: inside the valve schema's range
             for k in ("min", "max", "value"):
                 check_number(f"{where}.{k}", VALVE_PARAMETERS[vpar], d[k])
+            units.append(VALVE_PARAMETERS[vpar].unit)
+        if units:
+            check_unit(f"{where}.unit", d, units[0])
 
 
 def _check_plans(label: str, data: dict, inlets: list[str]) -> None:
@@ -326,6 +344,9 @@ def check_valve_file(label: str, data: dict) -> None:
              {k: spec.unit for k, spec in VALVE_PARAMETERS.items()})
     for name, entry in cal.items():
         check_calibration_entry(f"{label}: calibration.{name}", entry, VALVE_PARAMETERS[name])
+        unused = unused_valve_parameter(name, ref)
+        if unused:
+            raise InputError(f"{label}: calibration.{name}", "a table", unused)
     for name in VALVE_NEEDS + (VALVE_NEEDS_REFERENCED if ref else VALVE_NEEDS_OWN):
         if name not in cal:
             raise InputError(f"{label}: calibration.{name}", "missing", "a table with value, min, max, source"
@@ -335,6 +356,17 @@ def check_valve_file(label: str, data: dict) -> None:
         if name not in cal:
             raise InputError(where, v, "names of this file's [calibration.*] entries: " + ", ".join(cal))
         check_range(where, v, cal[name]["min"], cal[name]["max"], unit=_unit(VALVE_PARAMETERS[name]))
+
+
+def unused_valve_parameter(name: str, reference: str | None) -> str | None:
+    """Why a valve's parameter ``name`` is read by no model (what is allowed instead), or None: a valve with a
+    ``reference_valve`` takes the reference's orifice and Cd, scaled by its flow_ratio; one without has no ratio."""
+    if reference and name in VALVE_NEEDS_OWN:
+        return (f"none here: this valve takes d_orifice_mm and Cd from its reference valve ({reference}), its own "
+                "flow area set by flow_ratio")
+    if not reference and name in VALVE_NEEDS_REFERENCED:
+        return "none here: flow_ratio scales a reference_valve's area, and this valve has none (d_orifice_mm, Cd)"
+    return None
 
 
 def _check_delay(where: str, d: dict) -> None:

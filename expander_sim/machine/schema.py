@@ -238,8 +238,26 @@ def check_number(where: str, key: Key, v: object) -> float:
         _unknown(where, v, NUMBER_TABLE, "a number table")
         if "value" not in v:
             raise InputError(f"{where}.value", "missing", key.allowed())
+        check_unit(f"{where}.unit", v, key.unit)
         v = v["value"]
     return check_range(where, v, key.lo, key.hi, unit="" if key.unit == "-" else key.unit, lo_open=key.lo_open)
+
+
+def check_unit(where: str, table: dict, unit: str) -> None:
+    """A table's optional ``unit`` against the unit its key is read in (``-``: dimensionless): a value is never
+    converted, so another unit would be misread."""
+    if "unit" in table and table["unit"] != unit:
+        raise InputError(where, table["unit"], f"{unit!r}, the unit the value is read in (no conversion: give the "
+                         "value in it, or leave the unit out)")
+
+
+#: [reference_case] of a user machine: the operating point its source ran (information, e.g. for benches/)
+REFERENCE_CASE: dict[str, Key] = {
+    "fluid": Key("string"), "p_supply_Pa": _num("Pa", 0, 1e9, lo_open=True),
+    "p_exhaust_Pa": _num("Pa", 0, 1e9, lo_open=True), "T_supply_K": Key("number", "K", 0, 5000, lo_open=True,
+                                                                        required=False),
+    "rpm": _num("rpm", *RPM_RANGE), "source": _opt("string"),
+}
 
 
 # ------------------------------------------------------------------------------------------- messages

@@ -22,7 +22,7 @@ from .builders import BUILDERS
 from .files import FileNumbers, calibration_entry, check_once, find_valve_file, load_valve_file, read_toml, valve_label
 from .locations import geometries_dir, timings_dir
 from .sampled import DEFAULT_DEG_PER_POINT, OperatingPoint, SampledMachine
-from .file_check import check_machine_file
+from .file_check import check_machine_file, unused_valve_parameter
 from .schema import ALL, RPM_RANGE
 
 
@@ -86,6 +86,12 @@ class MachineSpec:
         for vname, vd in self.valves.items():
             for pname, d in (vd.get("calibration") or {}).items():
                 self.calibration[f"{vname}_{pname}"] = calibration_entry(f"valves/{vname}.toml", pname, d)
+        for name in (self.data.get("calibration") or {}):  # the machine's own entries for its valves' parameters
+            for vname, vd in self.valves.items():
+                unused = (unused_valve_parameter(name[len(vname) + 1:], vd.get("reference_valve"))
+                          if name.startswith(f"{vname}_") else None)
+                if unused:
+                    raise InputError(f"{self.label}: calibration.{name}", "a table", unused)
 
     def source_digest(self) -> str:
         """sha256 of the files the machine was read from (its own, its valves'; the valves' timing tables):
