@@ -187,3 +187,21 @@ def test_point_states_are_memoised_by_fluid_and_numbers_and_errors_are_not(monke
     clone.__dict__.update(other.__dict__)
     monkeypatch.setattr(asm, "get_fluid", lambda name: clone)
     assert asm.point_states("nitrogen", 5e5, 300.0, 1e5).fluid is clone
+
+
+def test_a_loaded_machine_is_a_copy_of_its_own_and_a_new_valve_file_in_its_folder_is_found(tmp_path):
+    """load_machine keeps a pickled copy of each spec it built (machine/spec.py _LOADED): a caller's change to its
+    spec never reaches the next load, and a valve file that appears where the name now resolves first is read."""
+    machine = tmp_path / "mine.toml"
+    machine.write_text((geometries_dir() / "uniflow.toml").read_text().replace(
+        'valve_files = ["solenoid", "injector"]', 'valve_files = ["my_valve", "injector"]'))
+    valve = (valves_dir() / "solenoid.toml").read_text()
+    (tmp_path / "my_valve.toml").write_text(valve.replace('name = "solenoid"', 'name = "solenoid"', 1))
+    spec = load_machine(str(machine))
+    spec.data["geometry"]["bore_mm"]["value"] = 1.0
+    spec.calibration.clear()
+    again = load_machine(str(machine))
+    assert again.data["geometry"]["bore_mm"]["value"] == 18.0 and again.calibration
+    # the same name, now a file of another content beside the machine: read, not the copy kept
+    (tmp_path / "my_valve.toml").write_text(valve.replace("t_ms = [6.0, 8.0, 9.0]", "t_ms = [7.0, 8.0, 9.0]"))
+    assert load_machine(str(machine)).valves["solenoid"]["delay"]["t_ms"] == [7.0, 8.0, 9.0]
