@@ -9,14 +9,15 @@ import hashlib
 import inspect
 import os
 import time
+import warnings
 from collections.abc import Iterable as _AnyIterable, Mapping
 from dataclasses import dataclass, replace
 from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
-from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, with_wall
-from .errors import InputError, SolverError
+from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, unused_inputs, with_wall
+from .errors import InputError, SolverError, UnusedInputWarning
 from .fluids.transport import latent_heat
 from .losses.friction import friction_torque, motored_torque
 from .losses.wall_balance import T_AMBIENT_RANGE_K, balance_wall
@@ -113,6 +114,9 @@ def run_case_state(start: RunState | None = None, traces: bool = False, settings
                    **case_kw) -> tuple[Result, RunState]:
     """:func:`run_case` (same keywords) and its :class:`RunState`, to start nearby cases from. A case the
     same as ``start``'s (:func:`case_digest`) is that run: its Result, not solved again."""
+    unknown = sorted(set(case_kw) - _CASE_KEYS)
+    if unknown:  # a typo named as the keyword it is, not as an internal function's TypeError
+        raise InputError("keyword", unknown[0], "a run_case keyword: " + ", ".join(sorted(_CASE_KEYS)))
     return _run(start, traces, settings, progress, T_ambient, True, **case_kw)
 
 
@@ -147,6 +151,9 @@ def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, 
             raise InputError(flag, v, "a finite number in SI units (Pa, K, rpm, deg)")
     start_background_compile()  # a first run after install: the cycle kernels compile meanwhile
     case = assemble(**case_kw)
+    for line in unused_inputs(case.enabled, case_kw.get("heat_model"), case_kw.get("T_wall"), T_ambient,
+                              case.wall_solved):
+        warnings.warn(line, UnusedInputWarning, stacklevel=3)
     options = (traces, settings or SolverSettings(), T_ambient)
     solve_digest = digest = ""
     if want_state or start is not None:

@@ -35,6 +35,29 @@ LOSS_NAMES = ("heat", "condensation", "leakage", "friction")
 WALL_MODES = (None, "fixed", "balance")
 
 
+def unused_inputs(enabled: frozenset[str], heat_model: object = None, T_wall: object = None, T_ambient: object = None,
+                  wall_solved: bool = True, names: dict[str, str] | None = None) -> list[str]:
+    """Why inputs that were given change nothing, one line each (none: all are read): a wall heat model with no
+    wall heat transfer, a wall temperature with neither wall heat nor friction, a room temperature where the wall
+    is not solved from its heat balance (``wall_solved``). ``names``: how the messages name the inputs (the
+    command line's flags; default the API's keywords)."""
+    names = {"heat_model": "heat_model", "T_wall": "T_wall", "T_ambient": "T_ambient", "losses": "losses",
+             **(names or {})}
+    shown = ",".join(sorted(enabled)) or "none"
+    out = []
+    if heat_model is not None and not enabled & {"heat", "condensation"}:
+        out.append(f"{names['heat_model']} {heat_model} has no effect with {names['losses']} {shown} (no wall heat "
+                   "transfer)")
+    if T_wall is not None and not enabled & {"heat", "condensation", "friction"}:
+        out.append(f"{names['T_wall']} {T_wall} has no effect with {names['losses']} {shown} (no wall heat transfer, "
+                   "no friction)")
+    if T_ambient is not None and not wall_solved:
+        out.append(f"{names['T_ambient']} {T_ambient} has no effect: the wall temperature is not solved from its heat "
+                   "balance here (imposed by T_wall or wall='fixed', no wall heat, or no [wall_balance] in the "
+                   "machine file)")
+    return out
+
+
 def parse_losses(losses: str | Iterable[str]) -> frozenset[str]:
     """``all``, ``none`` or a comma list of loss names -> the set of enabled losses.
 

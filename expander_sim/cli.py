@@ -9,11 +9,12 @@ import json
 import math
 import re
 import sys
+import warnings
 from pathlib import Path
 from typing import Sequence
 
 from .durable import replace_files
-from .errors import InputError, SolverError, check_output_path, check_replaceable, interruptible
+from .errors import InputError, SolverError, UnusedInputWarning, check_output_path, check_replaceable, interruptible
 from .executor import add_executor_args
 from .progress import add_quiet_arg
 from .units import parse_quantity, parse_range
@@ -105,15 +106,11 @@ def _case_kwargs(a: argparse.Namespace) -> dict:
 def _warn_unused(a: argparse.Namespace) -> None:
     """One stderr line for a wall flag the chosen losses never read: after the command's work, so that a bad
     input elsewhere still gets its one line (the figures stand: they are what was asked for)."""
-    from .assemble import parse_losses
+    from .assemble import parse_losses, unused_inputs
 
-    on = parse_losses(a.losses)
-    if a.heat_model is not None and not on & {"heat", "condensation"}:
-        sys.stderr.write(f"expsim: warning: --heat-model {a.heat_model} has no effect with --losses {a.losses} "
-                         "(no wall heat transfer)\n")
-    if a.T_wall is not None and not on & {"heat", "condensation", "friction"}:
-        sys.stderr.write(f"expsim: warning: --T-wall {a.T_wall} has no effect with --losses {a.losses} (no wall "
-                         "heat transfer, no friction)\n")
+    for line in unused_inputs(parse_losses(a.losses), a.heat_model, a.T_wall,
+                              names={"heat_model": "--heat-model", "T_wall": "--T-wall", "losses": "--losses"}):
+        sys.stderr.write(f"expsim: warning: {line}\n")
 
 
 def _add_exhaust_args(p: argparse.ArgumentParser) -> None:
@@ -613,6 +610,8 @@ def _empty_value(ap: argparse.ArgumentParser, a: argparse.Namespace) -> tuple[st
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # the API's warning of an input that changes nothing is said here once, by flag name (_warn_unused)
+    warnings.simplefilter("ignore", UnusedInputWarning)
     ap = build_parser()
     a = ap.parse_args(argv)
     if not getattr(a, "command", None):

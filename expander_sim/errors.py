@@ -7,6 +7,11 @@ from pathlib import Path
 from typing import Iterator
 
 
+class UnusedInputWarning(UserWarning):
+    """An input that was given and changes nothing (a wall heat model with the heat losses off): the run's figures
+    stand, they are what was asked for; the warning says which input was not read and why."""
+
+
 class InputError(ValueError):
     """Bad user input. Its message is one line: field, value, what is allowed."""
 

@@ -55,7 +55,7 @@ def add_commands(sub) -> None:
     c.add_argument("--max-evals", type=int, default=None,
                    help="objective evaluations (default 60; with --joint 120)")
     c.add_argument("--dry-run", action="store_true", help="do not write the machine file")
-    _add_targets(c, "torque targets")
+    _add_targets(c, "torque targets", default=None)  # None: refused with --joint, "table" without
     c.set_defaults(func=cmd_calibrate)
 
 
@@ -367,7 +367,11 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
             if v is not None:  # the joint plan says which pairs it fits: a pair named here would be ignored
                 raise InputError(flag, v, "no machine or inlet with --joint (validation_data/joint_fit.toml names "
                                  "its pairs)")
+        if a.targets is not None:  # the plan's own targets are the ones it fits on
+            raise InputError("targets", a.targets, "no --targets with --joint (validation_data/joint_fit.toml "
+                             "`targets` says what the joint fit compares)")
         return cmd_calibrate_joint(a)
+    a.targets = a.targets or "table"
     if a.geometry is None:
         raise InputError("geometry", "missing", "uniflow, counterflow or wankel (or --joint)")
     a.max_evals = a.max_evals or 60

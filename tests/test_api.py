@@ -123,7 +123,9 @@ def test_api_arguments_are_checked_in_one_line():
         assert e.value.field == field and "\n" not in str(e.value)
     for bad, field in ((dict(rtol=0), "settings.rtol"), (dict(stall_cycles=0), "settings.stall_cycles"),
                        (dict(out_step_deg=0), "settings.out_step_deg"), (dict(method="bogus"), "settings.method"),
-                       (dict(max_cycles=0), "settings.max_cycles"), (dict(tol_mass=1.0), "settings.tol_mass")):
+                       (dict(max_cycles=0), "settings.max_cycles"), (dict(tol_mass=1.0), "settings.tol_mass"),
+                       # traces on a 1e-9 deg grid asked for 212 TiB (a MemoryError traceback)
+                       (dict(out_step_deg=1e-9), "settings.out_step_deg")):
         with pytest.raises(InputError) as e:
             SolverSettings(**bad)
         assert e.value.field == field
@@ -240,3 +242,34 @@ def test_a_wall_neither_solved_nor_imposed_says_so():
     assert run_case(geometry="uniflow", fluid="nitrogen", p_supply=10e5, rpm=300.0).wall_note is None  # solved
     with pytest.raises(InputError, match="wall: 'balance'.*\\[wall_balance\\] section"):
         run_case(geometry="pdsim_piston", fluid="nitrogen", wall="balance")
+
+
+def test_api_names_a_keyword_typo_and_a_machine_without_parameters():
+    """A second outside probe: run_case_state(rmp=...) was a TypeError naming assemble(); a params override on a
+    machine with no [calibration] listed nothing."""
+    from expander_sim.api import run_case_near, run_case_state
+
+    for call in (lambda: run_case_state(rmp=700.0), lambda: run_case_near(None, rmp=700.0)):
+        with pytest.raises(InputError) as e:
+            call()
+        assert e.value.field == "keyword" and e.value.value == "rmp" and "rpm" in str(e.value)
+    with pytest.raises(InputError) as e:
+        run_case(geometry="pdsim_piston", fluid="nitrogen", params={"heat_multiplier": 1.0})
+    assert "has no [calibration] entries" in str(e.value)
+
+
+def test_an_input_that_changes_nothing_is_warned_of():
+    """The API said nothing where the command line warns (an outside probe): a room temperature with the wall
+    imposed, a heat model or a wall temperature with the losses that would read them off. The figures are those
+    of the case without the input."""
+    from expander_sim.errors import UnusedInputWarning
+
+    kw = dict(geometry="uniflow", fluid="nitrogen", rpm=400.0, p_supply=10e5)
+    for extra, said in ((dict(T_wall=320.0, T_ambient=250.0), "T_ambient 250.0 has no effect"),
+                        (dict(losses="leakage", heat_model="adair"), "heat_model adair has no effect"),
+                        (dict(losses="none", T_wall=400.0), "T_wall 400.0 has no effect")):
+        with pytest.warns(UnusedInputWarning, match=said):
+            r = run_case(**kw, **extra)
+        base = {k: v for k, v in extra.items() if k == "losses" or (k == "T_wall" and "T_ambient" in extra)}
+        assert r.torque_brake_Nm == run_case(**kw, **base).torque_brake_Nm
+

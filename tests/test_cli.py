@@ -352,6 +352,9 @@ def test_sweep_runs_a_fluid_named_twice_once(tmp_path, capsys):
     # a machine without a commanded exhaust valve optimises its inlet alone anyway
     (["optimise", "--geometry", "uniflow", "--p", "10bar", "--rpm", "600", "--inlet-only"],
      "inlet-only: True is not allowed; expected only on a machine with a commanded exhaust valve"),
+    # the joint fit compares what its plan's `targets` says (a second probe: --targets was ignored)
+    (["calibrate", "--joint", "--targets", "combined", "--dry-run", "--max-evals", "1"],
+     "targets: 'combined' is not allowed; expected no --targets with --joint"),
     # an empty name is no model (it ran as the machine's default)
     (["run", "--geometry", "uniflow", "--p", "10bar", "--rpm", "600", "--heat-model", ""],
      "heat-model: '' is not allowed; expected one of"),

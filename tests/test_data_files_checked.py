@@ -83,6 +83,11 @@ UNIFLOW_STEAM_300 = "uniflow,solenoid,steam,10,300,0.5376,"
      "other_measurements.csv line 4: value", ["nan", "friction_torque_mean"]),
     ("other_measurements.csv", "friction_torque_mean,uniflow,,,,,-0.3,", "friction_torque_mean,uniflow,,,,,-0.3Nm,",
      "other_measurements.csv line 4: value", ["-0.3Nm"]),
+    # a second outside probe: the unit was never read, a value in N mm ran as N m
+    ("other_measurements.csv", "friction_torque_mean,uniflow,,,,,-0.3,N m,", "friction_torque_mean,uniflow,,,,,-0.3,kN m,",
+     "other_measurements.csv line 4: unit", ["'kN m'", "'N m'"]),
+    ("other_measurements.csv", "friction_torque_mean,uniflow,,,,,-0.3,N m,", "friction_torque_mean,uniflow,,,,,-300,N m,",
+     "other_measurements.csv line 4: value", ["-300", "[-20, 20] N m"]),
     ("sqa_line.toml", "\nUA_W_K = ", "\nUA_W_K = nan # ", "sqa_line.toml: calibrated.UA_W_K", ["nan"]),
     ("sqa_line.toml", "min = 0.1", "min = 5.0", "sqa_line.toml: calibration.UA_W_K.min", ["low end"]),
     ("sqa_line.toml", "\nUA_W_K = ", "\nUA_WK = ", "sqa_line.toml: calibrated.UA_WK", ["UA_W_K"]),
@@ -198,3 +203,40 @@ def test_a_series_whose_conditions_cannot_run_is_named_before_the_runs(tmp_path,
     assert main(["validate", "--machine", "uniflow", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "operating_conditions.csv: the uniflow solenoid nitrogen 10 bar series: T_supply_K" in err
+
+
+@pytest.mark.parametrize("old, new, field, words", [
+    # a steam series runs as dry saturated vapour: a table saying otherwise was read by nothing (an outside probe)
+    ("uniflow,solenoid,steam,10,8,12,453.03,1.0,", "uniflow,solenoid,steam,10,8,12,500,1.0,",
+     "operating_conditions.csv: the uniflow solenoid steam 10 bar series: T_supply_K", ["500.0", "453.03 K"]),
+    ("uniflow,solenoid,steam,10,8,12,453.03,1.0,", "uniflow,solenoid,steam,10,8,12,453.03,0.5,",
+     "operating_conditions.csv: the uniflow solenoid steam 10 bar series: x_supply", ["0.5", "dry saturated"]),
+])
+def test_a_steam_supply_the_runs_would_not_use_is_refused(tmp_path, monkeypatch, capsys, old, new, field, words):
+    from expander_sim.cli import main
+
+    d = _edit(tmp_path, "operating_conditions.csv", old, new)
+    monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(d))
+    assert main(["validate", "--machine", "uniflow", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and field in err and all(w in err for w in words), err
+
+
+def test_a_timing_cell_no_point_can_run_stops_validate_before_the_runs(tmp_path, monkeypatch, capsys):
+    """A timing table's open angle of 1e6 deg (finite, so the table loads) made its point a failed record in a report
+    that exited 0 (an outside probe): every point is assembled first, and the cell is one line naming it and the
+    point."""
+    from expander_sim.cli import main
+
+    root = tmp_path / "root"
+    for sub in ("geometries", "valves"):
+        shutil.copytree(data_root() / sub, root / sub)
+    f = root / "valves" / "timings" / "uniflow_solenoid.csv"
+    f.write_text(f.read_text().replace("\n200,steam,10,6,28,", "\n200,steam,10,1e6,28,"))
+    monkeypatch.setenv("EXPSIM_DATA", str(root))
+    monkeypatch.setenv("EXPSIM_VALIDATION_DATA", str(SRC))
+    assert main(["validate", "--machine", "uniflow", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert "timings/uniflow_solenoid.csv: open: 1000000.0 is not allowed" in err and "200 rpm point" in err, err
+

@@ -131,6 +131,9 @@ def test_bound_warning_names_the_joint_parameter(plan):
     assert joint.joint_bound_warnings(plan, {"solenoid.k_close_delay": 0.5 * (q.min + q.max)}, 0.02) == []
 
 
+_MEMBER = '[[members]]\npair = "uniflow/solenoid"\nfit = ["steam:10"]\n'
+
+
 def test_plan_errors_name_the_key(tmp_path):
     from expander_sim.errors import InputError
 
@@ -162,7 +165,19 @@ def test_plan_errors_name_the_key(tmp_path):
                         ('[[members]]\npair = "uniflow/solenoid"\nfit = ["steam:10", "steam:10.0"]\n',
                          "joint_fit.toml: members[0].fit"),
                         ('[[members]]\npair = "uniflow/solenoid"\nfit = ["steam:10"]\n'
-                         '[[members]]\npair = "uniflow/solenoid"\nfit = ["nitrogen:10"]\n', "joint_fit.toml: members[1].pair")):
+                         '[[members]]\npair = "uniflow/solenoid"\nfit = ["nitrogen:10"]\n', "joint_fit.toml: members[1].pair"),
+                        # a second outside probe: a block's typo dropped its parameters from the fit silently, a name
+                        # nothing declares was a KeyError deep in validate's intervals
+                        (_MEMBER + '[machines.uniflow]\nparamters = ["ring_gap_m"]\n',
+                         "joint_fit.toml: machines.uniflow.paramters"),
+                        (_MEMBER + '[machines.uniflow]\nparameters = ["bogus_m"]\n',
+                         "joint_fit.toml: machines.uniflow.parameters"),
+                        (_MEMBER + '[machines.uniflow]\nparameters = ["ring_gap_m", "ring_gap_m"]\n',
+                         "joint_fit.toml: machines.uniflow.parameters"),
+                        (_MEMBER + '[valves.solenoid]\nparameters = ["bogus_mm"]\n',
+                         "joint_fit.toml: valves.solenoid.parameters"),
+                        (_MEMBER + '[machines.nosuch]\nparameters = ["ring_gap_m"]\n', "joint_fit.toml: machines.nosuch"),
+                        (_MEMBER + '[valves.nosuch]\nparameters = ["Cd"]\n', "joint_fit.toml: valves.nosuch")):
         p.write_text(text)
         with pytest.raises(InputError) as ei:
             joint.load_plan(p)

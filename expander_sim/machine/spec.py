@@ -134,7 +134,8 @@ class MachineSpec:
         new.calibration = dict(self.calibration)
         for k, v in values.items():
             if k not in new.calibration:
-                raise InputError("calibration parameter", k, "one of " + ", ".join(sorted(new.calibration)))
+                raise InputError("calibration parameter", k, "one of " + ", ".join(sorted(new.calibration))
+                                 if new.calibration else f"none: {self.label} has no [calibration] entries")
             field = where_of(k) if where_of else f"{self.label}: value of calibration.{k}"
             new.calibration[k] = new.calibration[k].with_value(v, field)
         return new

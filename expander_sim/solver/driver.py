@@ -17,6 +17,8 @@ from .state import COL_P, COL_T, COL_X, N_COL, Layout
 from .symmetry import rotational_symmetry
 
 
+#: the finest trace resolution [shaft deg]: a Wankel's 1080 deg cycle in 1.08e5 rows (30 MB of states)
+MIN_OUT_STEP_DEG = 0.01
 #: the largest count a setting may hold: the kernels take them as 64-bit integers
 MAX_COUNT = 10**15
 #: the most times the stall test cuts the step tolerances by 3 (3^-7 ~ 1/2200: a tolerance of 1e-5 to 5e-9). A case
@@ -79,6 +81,8 @@ class SolverSettings:
                              ("max_step_deg", 0.0, 90.0), ("tol_cycle", 0.0, 0.1), ("tol_mass", 0.0, 1e-3),
                              ("tol_energy", 0.0, 1e-3), ("out_step_deg", 0.0, 30.0), ("auto_rhs_per_deg", 0.0, 1e6)):
             check_range(f"settings.{name}", getattr(self, name), lo, hi, lo_open=True)
+        # the traces hold cycle / out_step_deg rows of every chamber's state: 1e-9 deg asked for 212 TiB
+        check_range("settings.out_step_deg", self.out_step_deg, MIN_OUT_STEP_DEG, 30.0, unit="deg")
         for name in ("max_cycles", "stall_cycles", "recorded_tries", "max_rhs"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_COUNT:

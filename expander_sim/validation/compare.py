@@ -49,6 +49,44 @@ def check_series(rows: list[dict]) -> None:
             col = {"p": "p_supply_bar", "p-exhaust": "p_back_bar", "T": "T_supply_K"}.get(e.field, e.field)
             raise InputError(f"operating_conditions.csv: the {m} {inlet} {fluid} {p:g} bar series: {col}", e.value,
                              e.allowed) from None
+        if fluid == "steam":  # run as dry saturated vapour (series_conditions): a table saying otherwise was unread
+            _check_saturated_supply(m, inlet, p, kw["p_supply"])
+    check_points(rows)
+
+
+#: how far a steam series' T_supply_K may lie from the saturation temperature it runs at [K] (the table's 2 decimals)
+T_SAT_TOL_K = 0.05
+
+
+def _check_saturated_supply(m: str, inlet: str, p_bar: float, p_supply: float) -> None:
+    from ..fluids import get_fluid
+
+    oc = data.operating_conditions(m, inlet, "steam", p_bar)
+    where = f"operating_conditions.csv: the {m} {inlet} steam {p_bar:g} bar series"
+    x = oc.get("x_supply")
+    if x is not None and x != 1.0:
+        raise InputError(f"{where}: x_supply", x, "1 or empty (a steam series is run as dry saturated vapour)")
+    T_sat = float(get_fluid("steam").T_sat(p_supply))
+    if abs(oc["T_supply_K"] - T_sat) > T_SAT_TOL_K:
+        raise InputError(f"{where}: T_supply_K", oc["T_supply_K"], f"the saturation temperature {T_sat:.2f} K at "
+                         f"{p_bar:g} bar (a steam series is run as dry saturated vapour)")
+
+
+def check_points(rows: list[dict]) -> None:
+    """Each point of ``rows`` assembled (its machine sampled at its speed: the timing tables' rows it reads, the
+    machine and valve files) before any runs: a bad cell of a timing table is one line naming it and the point, not
+    a failed point in a report that exits 0 (an outside probe). About 1.5 ms a point."""
+    from ..assemble import assemble
+
+    for row in {(r["machine"], r["inlet"], r["fluid"], float(r["p_supply_bar"]), float(r["rpm"])): r
+                for r in rows}.values():
+        kw = {k: v for k, v in series_conditions(row["machine"], row["inlet"], row["fluid"],
+                                                 row["p_supply_bar"]).items() if k != "T_ambient"}
+        try:
+            assemble(rpm=float(row["rpm"]), **kw)
+        except InputError as e:
+            raise InputError(e.field, e.value, f"{e.allowed} (the {row['machine']} {row['inlet']} {row['fluid']} "
+                             f"{float(row['p_supply_bar']):g} bar {float(row['rpm']):g} rpm point)") from None
 
 
 def simulate(row: dict, spec=None, params: dict | None = None, settings: SolverSettings | None = None,

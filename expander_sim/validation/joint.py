@@ -177,12 +177,45 @@ def _read_plan(path: Path) -> JointPlan:
     params = []
     for sec in ("valves", "machines"):
         blocks = d.get(sec) or {}
+        if not isinstance(blocks, dict):
+            raise InputError(f"{label}: {sec}", blocks, f"[{sec}.<name>] tables with parameters = [...]")
         for name, b in blocks.items():
-            ps = b.get("parameters", []) if isinstance(b, dict) else None
+            where = f"{label}: {sec}.{name}"
+            if not isinstance(b, dict):
+                raise InputError(where, b, "a table with parameters = [names]")
+            for k in b:  # a typo (paramters) dropped the block's parameters from the fit, silently
+                if k != "parameters":
+                    raise InputError(f"{where}.{k}", "an unknown key", "parameters")
+            ps = b.get("parameters", [])
             if not (isinstance(ps, list) and all(isinstance(x, str) and x for x in ps)):
-                raise InputError(f"{label}: {sec}.{name}.parameters", ps, "a list of calibration parameter names")
+                raise InputError(f"{where}.parameters", ps, "a list of calibration parameter names")
+            twice = [x for i, x in enumerate(ps) if x in ps[:i]]
+            if twice:
+                raise InputError(f"{where}.parameters", twice[0], "each parameter once")
+            known = _declared(sec, name, where)
+            for x in ps:  # a name nothing declares failed later, deep in a validation's intervals (a KeyError)
+                if x not in known:
+                    raise InputError(f"{where}.parameters", x, "a [calibration] entry of "
+                                     + (f"valves/{name}.toml" if sec == "valves" else f"{name}.toml") + ": "
+                                     + (", ".join(known) or "it has none"))
         params.append({n: tuple(b.get("parameters", [])) for n, b in blocks.items()})
     return JointPlan(tuple(members), params[0], params[1], targets, weights[0], weights[1], path, fit_brake, weights[2])
+
+
+def _declared(sec: str, name: str, where: str) -> list[str]:
+    """The calibration entries a plan's [valves.<name>] or [machines.<name>] block may name: the valve file's own
+    or the machine's (its file's and its valves', prefixed)."""
+    try:
+        if sec == "valves":
+            from ..machine.files import load_valve_file
+
+            return list(load_valve_file(name, valves_dir(), where).get("calibration") or {})
+        return list(load_machine(name).calibration_parameters())
+    except InputError as e:
+        if e.field in ("geometry", where):  # no such machine or valve: the plan's key named as the one at fault
+            raise InputError(where, name, "a machine of the data root (uniflow, counterflow, wankel, ...)"
+                             if sec == "machines" else "a valve of the data root's valves/ (solenoid, ...)") from None
+        raise
 
 
 def pair_uses_valve(spec, inlet: str, valve: str) -> bool:

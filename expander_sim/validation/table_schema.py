@@ -125,14 +125,23 @@ def _fixed_wall(r: dict) -> Problem:
     return None
 
 
-#: the quantities of other_measurements.csv the code reads as numbers (its other values may be ranges: "8-12")
-READ_QUANTITIES = ("friction_torque_mean", "max_power")
+#: the quantities of other_measurements.csv the code reads as numbers (its other values may be ranges: "8-12"), each
+#: with the unit it is read in (never converted) and its physical range there
+READ_QUANTITIES = {"friction_torque_mean": ("N m", -20.0, 20.0), "max_power": ("W", 0.0, 1e5)}
 
 
 def _read_value(r: dict) -> Problem:
+    q = READ_QUANTITIES.get(r.get("quantity"))
+    if q is None:
+        return None
+    unit, lo, hi = q
     v = r.get("value")
-    if r.get("quantity") in READ_QUANTITIES and not (isinstance(v, float) and math.isfinite(v)):
+    if not (isinstance(v, float) and math.isfinite(v)):
         return "value", "empty" if v is None else v, f"a finite number (a {r['quantity']} the code reads)"
+    if r.get("unit") != unit:  # a value in another unit would be misread: the code takes it in this one
+        return "unit", r.get("unit") or "empty", f"{unit!r} (a {r['quantity']} is read in it, not converted)"
+    if not lo <= v <= hi:
+        return "value", v, f"[{lo:g}, {hi:g}] {unit} (a {r['quantity']})"
     return None
 
 
