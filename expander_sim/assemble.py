@@ -315,6 +315,12 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
         rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
         wall_note = (f"the wall is at the default {T_w:.2f} K ({rule}): {spec.label} has no [wall_balance] to solve "
                      "its heat balance with (--T-wall imposes another)")
+    elif "friction" in enabled and not heat_on and T_wall is None and has_friction_model(spec, sm):
+        # the running friction reads the oil at the wall's temperature (losses.friction): an outside probe found a
+        # friction-only run's brake torque half the one with the wall solved, with nothing said
+        rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
+        wall_note = (f"the friction's oil is at the default wall temperature {T_w:.2f} K ({rule}): without wall heat "
+                     "transfer the wall's heat balance is not solved (--T-wall imposes another)")
     return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=pts.h_s_out,
                 mach=mach, supply_paths=supply_paths, exhaust_paths=exhaust_paths, labels=labels, y0=y0,
                 enabled=enabled, leak_names=leak_names, T_wall=T_w,
@@ -343,4 +349,9 @@ def with_wall(case: Case, T_w: float) -> MachineArrays:
 
 
 def has_friction(case: Case) -> bool:
-    return "friction" in case.enabled and case.sm.info.kind is not MachineKind.USER
+    return "friction" in case.enabled and has_friction_model(case.spec, case.sm)
+
+
+def has_friction_model(spec: MachineSpec, sm: SampledMachine) -> bool:
+    """Whether the machine's rubbing parts are modelled (a user machine's file describes none)."""
+    return sm.info.kind is not MachineKind.USER

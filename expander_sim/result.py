@@ -45,7 +45,7 @@ class Result:
     mass_flow_kg_s: float
     mass_per_cycle_kg: float
     filling_factor: float | None
-    isentropic_efficiency: float | None
+    isentropic_efficiency: float | None  # work_J / (m_in dh_s): negative where the cycle takes in work
     exhaust_quality: float | None
     exhaust_phase: str
     h_exhaust_J_kg: float | None
@@ -198,6 +198,24 @@ def _traces(res: CycleResult, case: Case) -> Traces:
     )
 
 
+#: the most the exhaust paths may draw back (b -> a) per kg of net flow into the exhaust for that flow's mean enthalpy
+#: to be an exhaust state [-]: the gas drawn back enters at the exhaust reservoir's assumed state (the supply
+#: temperature at the exhaust pressure), which a net flow smaller than it carries into its mean. Below it the mean
+#: still leans on that state, by the share drawn back (0.04 at most over the validation points; 0.4 on an
+#: over-expanded PDSim piston from 5 bar to 1 atm at 3600 rpm)
+EXHAUST_BACKFLOW_MAX = 1.0
+
+
+def _exhaust_figures(case: Case, h_out: float | None) -> tuple[float | None, str, float | None]:
+    """Dryness, phase and temperature of the exhaust of mean enthalpy ``h_out`` [J/kg] (None: no net flow)."""
+    p = case.op.p_exhaust
+    if h_out is None:
+        return None, "reversed", None
+    x_out, phase = exhaust_state(case.fluid, p, h_out)
+    T_out = exhaust_temperature(case.fluid, p, h_out, phase) if phase != "none" else None
+    return x_out, phase, T_out
+
+
 def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: float, traces: bool,
                 T_wall: float | None, balance: dict, torque_motored: float = 0.0) -> Result:
     """The Result of a solved case; ``torque_f`` the friction torque [N m], ``T_wall`` the wall temperature
@@ -207,14 +225,21 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
     torque_i = res.work_J / cyc
     m_in = res.m_in_kg
     h_out, note = exhaust_enthalpy(res)
-    x_out, ex_phase = exhaust_state(case.fluid, op.p_exhaust, h_out) if h_out is not None else (None, "reversed")
+    x_out, ex_phase, T_out = _exhaust_figures(case, h_out)
+    back = float(sum(res.path_back_kg[j] for j in case.exhaust_paths))
     if ex_phase == "none":
         note = _tiny_net_flow(h_out, f"is below the saturated liquid's at {op.p_exhaust / 1e5:.4g} bar", res.m_out_kg,
                               "no dryness")
-    T_out = (exhaust_temperature(case.fluid, op.p_exhaust, h_out, ex_phase)
-             if h_out is not None and ex_phase != "none" else None)
-    if T_out is None and h_out is not None and ex_phase in ("superheated", "single-phase"):
+    elif T_out is None and h_out is not None and ex_phase in ("superheated", "single-phase"):
         note = _no_exhaust_temperature(case.fluid, op.p_exhaust, h_out, res.m_out_kg)
+    elif h_out is not None and back > EXHAUST_BACKFLOW_MAX * res.m_out_kg:
+        # the flow drawn back enters at the exhaust reservoir's assumed state, and a net flow smaller than it carries
+        # that assumption into its mean (an outside probe: 77 K and x 0.89 for nitrogen from a 303 K supply,
+        # adiabatic, the chamber never below 221 K, the port drawing back 1.2 mg of the 1.7 mg it let out)
+        note = _tiny_net_flow(h_out, f"mixes in the {back:.3g} kg per cycle drawn back from the exhaust at the "
+                              "exhaust reservoir's assumed state, more than the net flow", res.m_out_kg,
+                              "no dryness, no temperature")
+        x_out, ex_phase, T_out = None, "none", None
     dh_s = case.dh_s
     disp = float(sm.displacement_m3)
     return Result(

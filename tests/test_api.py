@@ -273,3 +273,14 @@ def test_an_input_that_changes_nothing_is_warned_of():
         base = {k: v for k, v in extra.items() if k == "losses" or (k == "T_wall" and "T_ambient" in extra)}
         assert r.torque_brake_Nm == run_case(**kw, **base).torque_brake_Nm
 
+
+
+def test_a_friction_only_run_says_its_oil_is_at_the_default_wall_temperature():
+    """An outside probe: --losses friction ran the oil at the default wall temperature, nothing said, at half the
+    brake torque of the same run with the wall solved. The note says it; a wall imposed needs none."""
+    kw = dict(geometry="uniflow", fluid="nitrogen", p_supply=10e5, rpm=400.0, losses="friction")
+    r = run_case(**kw)
+    assert "default wall temperature" in r.wall_note and f"{r.T_wall_K:.2f} K" in r.wall_note
+    assert run_case(**kw, T_wall=320.0).wall_note is None
+    assert run_case(geometry="pdsim_piston", fluid="nitrogen", p_supply=5e5, rpm=3600.0,
+                    losses="friction").wall_note is None  # a user machine: no friction modelled

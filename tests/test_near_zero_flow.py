@@ -65,3 +65,28 @@ def test_exhaust_at_the_supply_pressure_settles_balanced(geometry, p_exhaust, ma
     q_gas, q_fric = r.wall_heat_gas_W, r.wall_heat_friction_W
     assert abs(q_gas + q_fric - r.wall_heat_ambient_W) <= TOL_W + REL_TOL * (abs(q_gas) + abs(q_fric))
     assert abs(r.wall_balance_residual_W) <= TOL_W + REL_TOL * (abs(q_gas) + abs(q_fric))
+
+
+def test_a_net_exhaust_flow_small_against_the_flow_drawn_back_has_no_exhaust_state():
+    """An outside probe: an adiabatic uni-flow on nitrogen from 303 K at 5 bar and 100 rpm reported a wet exhaust at
+    77 K (x 0.89), converged, its chamber never below 221 K: the exhaust port let out 1.7 mg a cycle and drew back
+    1.2 mg at the exhaust reservoir's assumed state, and the net flow's mean enthalpy mixed that in. The flow drawn
+    back (path_back, an accumulator of the b -> a flow) is the traces' integral of the reversed flow, and more of it
+    than EXHAUST_BACKFLOW_MAX per kg of net flow leaves the exhaust with no state, with the note saying why."""
+    from expander_sim.result import EXHAUST_BACKFLOW_MAX
+
+    kw = dict(geometry="uniflow", fluid="nitrogen", p_supply=5e5, rpm=100.0, losses="none")
+    r = run_case(**kw)
+    assert r.converged and r.exhaust_quality is None and r.T_exhaust_K is None and r.exhaust_phase == "none"
+    assert "drawn back from the exhaust" in r.exhaust_note and r.h_exhaust_J_kg is not None
+    tr = run_case(**kw, traces=True, settings=SolverSettings(out_step_deg=0.1)).traces
+    mdot = np.array(next(p["mdot_kg_s"] for p in tr.paths if p["name"] == "exhaust"))
+    dt = 0.1 / (6.0 * 100.0)  # s per 0.1 shaft deg at 100 rpm
+    back, out = float(np.sum(np.maximum(-mdot, 0.0)) * dt), float(np.sum(np.maximum(mdot, 0.0)) * dt)
+    assert back > EXHAUST_BACKFLOW_MAX * (out - back)
+    # the same case's figures: the accumulator against the traces' reversed flow (a 0.1 deg rectangle rule)
+    from expander_sim.api import run_case_state
+
+    _res, st = run_case_state(**kw)
+    assert st.cycle.path_back_kg[1] == pytest.approx(back, rel=0.02)
+    assert st.cycle.path_back_kg[0] >= 0.0  # the supply path: what was pushed back into the supply, if anything

@@ -63,12 +63,14 @@ def test_unfold_sums_each_path_over_its_orbit_and_each_chamber_over_all():
     rng = np.random.default_rng(1)
     figs = {"work_J": 2.0, "m_in_kg": 1.0, "m_out_kg": 1.0, "H_in_J": 3.0, "H_out_J": 2.5, "film_change_kg": 0.0,
             "work_chamber_J": np.array([0.5, 1.0, 0.5]), "heat_J": np.array([-1.0, 0.0, -2.0]),
-            "path_mass_kg": rng.random(k), "path_enthalpy_J": rng.random(k), "mass_balance_rel": 1e-9}
+            "path_mass_kg": rng.random(k), "path_enthalpy_J": rng.random(k), "path_back_kg": rng.random(k),
+            "mass_balance_rel": 1e-9}
     full = sym.unfold(figs, lay)
     assert full["work_J"] == 6.0 and full["m_in_kg"] == 3.0 and full["mass_balance_rel"] == 1e-9
     assert np.all(full["work_chamber_J"] == 2.0) and np.all(full["heat_J"] == -3.0)
     for j in range(k):
         assert np.isclose(full["path_mass_kg"][j], figs["path_mass_kg"][sym.orbit[j]].sum())
+        assert np.isclose(full["path_back_kg"][j], figs["path_back_kg"][sym.orbit[j]].sum())
     # a path's images share its full-cycle total
     assert np.allclose(full["path_mass_kg"], full["path_mass_kg"][sym.path_next])
 

@@ -111,6 +111,7 @@ class CycleResult:
     heat_J: np.ndarray          # (n_ch,) heat from the wall into the chamber fluid (gas and film)
     path_mass_kg: np.ndarray    # (n_paths,) net mass a -> b over the cycle
     path_enthalpy_J: np.ndarray  # (n_paths,)
+    path_back_kg: np.ndarray    # (n_paths,) mass b -> a over the cycle (the gross flow against the path's direction)
     m_in_kg: float
     m_out_kg: float
     H_in_J: float
@@ -553,7 +554,7 @@ def _cycle_figures(y0: np.ndarray, y1: np.ndarray, lay: Layout, supply: list[int
     e_scale = max(abs(m_in * dh_s), abs(Q), abs(W), 1e-300)
     return {
         "work_J": W, "work_chamber_J": work.copy(), "heat_J": heat.copy(),
-        "path_mass_kg": path_m.copy(), "path_enthalpy_J": path_h.copy(),
+        "path_mass_kg": path_m.copy(), "path_enthalpy_J": path_h.copy(), "path_back_kg": d[lay.path_back].copy(),
         "m_in_kg": m_in, "m_out_kg": m_out, "H_in_J": H_in, "H_out_J": H_out,
         "film_change_kg": float(film.sum()),
         "mass_balance_rel": (m_in - m_out) / m_scale,

@@ -7,7 +7,7 @@ from numba import njit
 
 # Numba's disk cache of this integrator is keyed on this file alone, yet holds the right-hand side compiled
 # into it: a change of kernel.py (or fluids/kernels.py, flow/nozzle.py, steps.py) reaches it only when this file
-# changes too (last: kernel.rhs calls rhs_part on typed arguments, one specialisation)
+# changes too (last: the path_back accumulators of solver.state)
 from .kernel import new_node_cache, rhs
 from .state import N_COL, n_controlled
 from .steps import _accept, _cycle_span, _start, _grow, _shrink, _next_h, _record_dense, _track_peak, _trial_norm

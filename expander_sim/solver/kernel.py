@@ -33,7 +33,7 @@ from ..jit_options import NO_REFCOUNT
 # wall area that exchanges nothing, losses.wall.P_A_ADIA); the integrators' files say the same of theirs
 from ..losses.wall import wall_exchange
 from .state import (COL_A_WALL, COL_DV, COL_H, COL_P, COL_RHO, COL_S, COL_T, COL_V, COL_X, i_energy,
-                    i_film, i_film_enthalpy, i_heat, i_mass, i_path_enthalpy, i_path_mass, i_work)
+                    i_film, i_film_enthalpy, i_heat, i_mass, i_path_back, i_path_enthalpy, i_path_mass, i_work)
 
 
 class MachineArrays(NamedTuple):
@@ -321,6 +321,7 @@ def rhs_part(tab, mach, theta, y, f, st, flows, nodes, only, film_only):
             f[i_energy(n, b)] += hd / om
         f[i_path_mass(n, k, j)] = md / om
         f[i_path_enthalpy(n, k, j)] = hd / om
+        f[i_path_back(n, k, j)] = -md / om if md < 0.0 else 0.0
     for i in range(n):
         if only < 0 or i == only:
             q, mc, hc, hf = wall_exchange(heat_model[i], heat_par[i], st[i, COL_P], st[i, COL_T],

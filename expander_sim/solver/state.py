@@ -13,6 +13,9 @@ State vector, ``n`` chambers and ``k`` flow paths, blocks in this order::
     work            n   boundary work of each chamber, integral of p dV [J]         (accumulator)
     heat            n   heat from the wall into the chamber's fluid, gas and film [J] (accumulator)
     film_enthalpy   n   enthalpy carried into the film, integral of mdot_cond h_film [J] (accumulator)
+    path_back       k   mass through each path against its direction, b -> a only [kg] (accumulator): with
+                        path_mass, the gross flows each way (a mean state of a net flow small against them
+                        means nothing: result.exhaust_enthalpy)
 
 The first three blocks are the controlled states (the integrators' error norm, the Jacobian, the
 Anderson map); the rest are path integrals reset to zero at the start of every cycle.
@@ -97,6 +100,11 @@ def i_film_enthalpy(n: int, k: int, i: int) -> int:
 
 
 @njit(cache=True, inline="always")
+def i_path_back(n: int, k: int, j: int) -> int:
+    return 6 * n + 2 * k + j
+
+
+@njit(cache=True, inline="always")
 def n_controlled(n: int) -> int:
     """Length of the controlled head of y (mass, energy, film); the accumulators follow it."""
     return 3 * n
@@ -105,7 +113,7 @@ def n_controlled(n: int) -> int:
 @njit(cache=True, inline="always")
 def n_state(n: int, k: int) -> int:
     """Length of y."""
-    return 6 * n + 2 * k
+    return 6 * n + 3 * k
 
 
 def _block(index: Callable, head: tuple, count: int) -> slice:
@@ -163,4 +171,8 @@ class Layout(NamedTuple):
     @property
     def film_enthalpy(self) -> slice:
         return _block(i_film_enthalpy, (self.n, self.k), self.n)
+
+    @property
+    def path_back(self) -> slice:
+        return _block(i_path_back, (self.n, self.k), self.k)
 

@@ -6,7 +6,7 @@ from numba import njit
 
 # Numba's disk cache of this integrator is keyed on this file alone, yet holds the right-hand side compiled
 # into it: a change of kernel.py (or fluids/kernels.py, flow/nozzle.py, steps.py) reaches it only when this file
-# changes too (last: kernel.rhs calls rhs_part on typed arguments, one specialisation)
+# changes too (last: the path_back accumulators of solver.state)
 from ..jit_options import NO_REFCOUNT
 from .kernel import new_node_cache, rhs, rhs_part
 from .state import N_COL, i_film, n_controlled

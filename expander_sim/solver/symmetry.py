@@ -66,7 +66,7 @@ class Symmetry:
             out[key] = figs[key] * self.n
         for key in ("work_chamber_J", "heat_J"):
             out[key] = np.full(self.n, figs[key].sum())
-        for key in ("path_mass_kg", "path_enthalpy_J"):
+        for key in ("path_mass_kg", "path_enthalpy_J", "path_back_kg"):
             out[key] = figs[key][self.orbit].sum(axis=1)
         return out
 
