@@ -18,6 +18,7 @@ import numpy as np
 
 from .assemble import LOSS_NAMES, Case, assemble, has_friction, parse_losses, unused_inputs, with_wall
 from .errors import InputError, SolverError, UnusedInputWarning
+from .exhaust_plenum import ExhaustPlenum
 from .fluids.transport import latent_heat
 from .losses.friction import friction_torque, motored_torque
 from .losses.wall_balance import T_AMBIENT_RANGE_K, balance_wall
@@ -174,11 +175,19 @@ def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, 
         with ``wall_step`` (losses.wall_balance.CycleWallBalance) the wall temperature it gives after a cycle
         applies from the next cycle on."""
         mach = case.mach if T_w == case.T_wall else with_wall(case, T_w)
-        on_cycle = None
-        if wall_step is not None:
-            def on_cycle(cycle) -> tuple:
+        now = [mach]  # the arrays the cycles run on: a new wall keeps the plenum's state, and the other way round
+
+        def on_cycle(cycle) -> tuple:
+            closed, new = True, None
+            if wall_step is not None:
                 T_next, closed = wall_step(cycle)
-                return (None if T_next is None else with_wall(case, T_next)), closed
+                if T_next is not None:
+                    new = with_wall(case, T_next)._replace(res_h=now[0].res_h, res_s=now[0].res_s)
+            moved = plenum.update(cycle, new if new is not None else now[0])
+            new = moved if moved is not None else new
+            if new is not None:
+                now[0] = new
+            return new, closed
         if warm is not None and warm.y_end is not None:
             y0, method = warm.y_end[:3 * n], warm.method
         elif start is not None:  # no end state of this case yet: the nearby case's
@@ -193,6 +202,8 @@ def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, 
         return solve_cycles(case.fluid.table, mach, y0, case.supply_paths, case.exhaust_paths, case.dh_s,
                             rho_ref=sup.rho, e_ref=max(abs(sup.h), case.dh_s), settings=st, traces=traces,
                             progress=progress, on_cycle=on_cycle)
+
+    plenum = ExhaustPlenum(case)
 
     def friction_of(res: CycleResult, T_w: float | None) -> float:
         if not has_friction(case):
