@@ -293,9 +293,9 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
         raise InputError(model_field, e.value, e.allowed + default) from None
     reservoirs = {
         "supply": {"p": p_supply, "h": sup.h, "s": sup.s},
-        # the exhaust reservoir's own state matters only for back-flow into the chambers (none at the validation
-        # points: that state at the exhaust's saturated vapour instead moved no indicated torque by over 1e-4,
-        # twenty-fourth session)
+        # the exhaust reservoir's own state matters only for back-flow into the chambers, and is its start state:
+        # the API settles it to the mean of what the machine lets out where it draws back more than 2 % of that
+        # (exhaust_plenum.py; no measured validation point does)
         "exhaust": {"p": p_exhaust, "h": pts.exhaust_h, "s": pts.exhaust_s},
     }
     mach, supply_paths, exhaust_paths, labels = build_arrays(sm, rpm * 2 * math.pi / 60.0, reservoirs, hm, hpar)
