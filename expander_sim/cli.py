@@ -233,6 +233,9 @@ def _sweep_row_problem(row: dict) -> str | None:
     # point's numbers under its name, and that point would never run. Compared as the sweep writes the cell
     # (_cell: 6 significant digits), so a row it wrote is never refused
     inputs = dict(part.split("=", 1) for part in (row.get("case_key") or "").split(";") if "=" in part)
+    for key in ("rpm", "fluid"):  # every key a sweep writes names them (case_key)
+        if key not in inputs:
+            return f"its case_key {(row.get('case_key') or '')[:60]!r} names no {key}"
     for col, key, to_cell in (("rpm", "rpm", lambda v: _cell(float(v))),
                               ("p_supply_bar", "p_supply", lambda v: _cell(float(v) / 1e5)),
                               ("p_exhaust_bar", "p_exhaust", lambda v: _cell(float(v) / 1e5)),
@@ -341,7 +344,10 @@ def cmd_sweep(a: argparse.Namespace) -> int:
                 w.writerow(row_of(grid[todo[j]], r))
                 sys.stdout.flush()
         if store is not None:
-            store.finish(keys)
+            stale = store.finish(keys)
+            if stale:
+                bar.note(f"expsim: note: {stale} row(s) of the same points on an earlier version of the machine file "
+                         "replaced by this run's")
             failures = sum(1 for k in keys if store.rows[k].get("error"))
         if failures:
             bar.note(f"expsim: warning: {failures} of {len(keys)} points failed")
@@ -425,10 +431,14 @@ def cmd_optimise(a: argparse.Namespace) -> int:
           f" {d['objective']} {shown(d['objective_value'])}, brake torque {d['torque_brake_Nm']:.4f} N m")
     print(f"  thesis    open {b['open_deg']:7.2f} deg before TDC, close {b['close_deg']:7.2f} deg after TDC:"
           f" {d['objective']} {shown(b['objective_value'])}, brake torque {b['torque_brake_Nm']:.4f} N m")
-    if d["exhaust_open_deg"] is not None:
+    if d["exhaust_open_deg"] is not None and "exhaust_open_deg" in d["variables"]:
         print(f"  exhaust   optimum open {d['exhaust_open_deg']:7.2f}, close {d['exhaust_close_deg']:7.2f}; thesis "
               f"open {b['exhaust_open_deg']:7.2f}, close {b['exhaust_close_deg']:7.2f} (deg, read "
               f"{d['exhaust_reading']})")
+    elif d["exhaust_open_deg"] is not None or d["exhaust_close_deg"] is not None:  # held, not searched
+        held = ", ".join(f"{k} {d[f'exhaust_{k}_deg']:g}" for k in ("open", "close")
+                         if d[f"exhaust_{k}_deg"] is not None)
+        print(f"  exhaust   held at {held} deg (--exhaust-open/--exhaust-close, in the thesis timing's run too)")
     for f in d["flatness"]:
         where = ", ".join(f"{k[:-4]} {f[k]:7.2f}" for k in d["variables"])
         print(f"  around    {where}: {f['objective_value']}")
@@ -451,9 +461,17 @@ def cmd_scale(a: argparse.Namespace) -> int:
             raise InputError(flag, v, f"a value only with --optimise ({what})")
     spec = load_machine(a.geometry)
     sizes = _parse_sizes(a.sizes)
+    from .scaling.similarity import friction_rule_for
+
+    friction_rule_for(spec, a.friction_rule)  # pnh on a machine without a bore and stroke: refused before any work
     if a.write_only and a.write_machine is None:
         raise InputError("write-only", True, "--write-machine PATH beside it (it writes the scaled machine files "
                          "and runs nothing)")
+    if a.write_only:  # it runs nothing: an output of the runs asked beside it would silently not be made
+        for flag, v in (("out", a.out), ("json", a.json or None), ("plots", a.plots), ("optimise", a.optimise or None)):
+            if v is not None:
+                raise InputError(flag, v, "no outputs of the runs with --write-only (it writes the machine files "
+                                 "and runs nothing)")
     # every flag checked before anything is written or run
     base = _case_kwargs(a)
     base.pop("geometry")
@@ -554,10 +572,10 @@ def _add_scaling_commands(sub) -> None:
                    "mean piston speed; rpm: every size at the listed speeds")
     s.add_argument("--objective", default=None, choices=("power", "efficiency"),
                    help="what --optimise maximises (default power)")
-    s.add_argument("--friction-rule", default="pnh", choices=("pnh", "fmep"),
+    s.add_argument("--friction-rule", default=None, choices=("pnh", "fmep"),
                    help="how friction scales: pnh, the Patton-Nitschke-Heywood rubbing terms at equal mean piston "
-                   "speed (default on slider-crank machines), or fmep, the base machine's fmep at every size "
-                   "(docs/SCALING.md)")
+                   "speed (default on slider-crank machines), or fmep, the base machine's fmep at every size (the "
+                   "Wankel's default and only rule; docs/SCALING.md)")
     s.add_argument("--optimise", action="store_true", help="re-optimise the inlet timing at every point")
     s.add_argument("--max-evaluations", type=int, default=None, help="with --optimise: simulations per point at "
                    "most (default 30)")

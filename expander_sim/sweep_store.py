@@ -33,6 +33,15 @@ def case_key(inputs: dict) -> str:
     return ";".join(parts)
 
 
+#: the input of a case_key that names the machine files' content (cli.cmd_sweep), not the point
+MACHINE_KEY = "machine_sha256"
+
+
+def _point_of(key: str) -> str:
+    """A row's key without the machine files' digest: the point it answers, whatever version of the machine."""
+    return ";".join(p for p in key.split(";") if not p.startswith(f"{MACHINE_KEY}="))
+
+
 def _line(columns: list[str], row: dict) -> str:
     buf = io.StringIO()
     csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n").writerow(row)
@@ -108,13 +117,17 @@ class SweepStore:
     def close(self) -> None:
         self._log.close()
 
-    def finish(self, order: Iterable[str]) -> None:
+    def finish(self, order: Iterable[str]) -> int:
         """Rewrite the table atomically: rows of other sweeps first (as found), then ``order``'s rows in
-        that order. A kill during the rewrite leaves the old, complete file. The table stays locked until the
-        rewrite is in place (durable._Lock)."""
+        that order; returns how many rows it dropped as the same points of an earlier version of the machine
+        file (their keys differ from ``order``'s in ``machine_sha256`` alone: kept beside the new ones, a table
+        held two answers to one point). A kill during the rewrite leaves the old, complete file. The table stays
+        locked until the rewrite is in place (durable._Lock)."""
         order = list(order)
         wanted = set(order)
-        keys = [k for k in self.rows if k not in wanted] + [k for k in order if k in self.rows]
+        points = {_point_of(k) for k in order}
+        stale = [k for k in self.rows if k not in wanted and _point_of(k) in points]
+        keys = [k for k in self.rows if k not in wanted and k not in stale] + [k for k in order if k in self.rows]
         tmp = self.path.with_name(f".{self.path.name}.tmp")
         with open(tmp, "w", newline="") as f:
             f.write(",".join(self.columns) + "\n")
@@ -125,3 +138,4 @@ class SweepStore:
         os.replace(tmp, self.path)
         fsync_dir(self.path.parent)
         self.close()
+        return len(stale)

@@ -285,11 +285,13 @@ def test_resumed_sweep_of_an_edited_machine_runs_its_points_again(tmp_path, caps
     assert run_cli(args, capsys)[0] == 0
     first = list(csv.DictReader(io.StringIO(out.read_text())))
     mine.write_text(mine.read_text().replace("stroke_mm", "stroke_mm", 1) + "\n# an edit\n")
-    assert run_cli(args, capsys)[0] == 0
+    rc, _o, err = run_cli(args, capsys)
+    assert rc == 0
     rows = list(csv.DictReader(io.StringIO(out.read_text())))
-    # the old machine's row is not taken for the new one's: run again, the old row kept as another sweep's
-    assert len(rows) == 2 and rows[0] == first[0] and rows[1]["case_key"] != first[0]["case_key"]
-    assert "machine_sha256=" in rows[1]["case_key"]
+    # the old machine's row is not taken for the new one's: the point runs again, and its row replaces the old one
+    # (kept beside it, the table held two answers to one point: an outside probe), which stderr says
+    assert len(rows) == 1 and rows[0]["case_key"] != first[0]["case_key"]
+    assert "machine_sha256=" in rows[0]["case_key"] and "1 row(s) of the same points on an earlier version" in err
 
 
 def test_friction_alone_runs_at_the_given_wall_temperature(capsys):
@@ -362,6 +364,53 @@ def test_sweep_runs_a_fluid_named_twice_once(tmp_path, capsys):
 def test_a_flag_that_would_change_nothing_is_refused(args, fragment, capsys):
     rc, _o, err = run_cli(args, capsys)
     assert rc == 2 and fragment in _one_line(err), err
+
+
+def test_a_resumed_row_whose_key_names_no_point_is_refused(tmp_path, capsys):
+    """A case_key edited to 'garbage' was kept as another sweep's row and its point ran again beside it."""
+    out = tmp_path / "g.csv"
+    args = ["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "300", "--jobs", "1", "--quiet",
+            "--out", str(out)]
+    assert run_cli(args, capsys)[0] == 0
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    rows[0]["case_key"] = "garbage"
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    out.write_text(buf.getvalue())
+    rc, _o, err = run_cli(args, capsys)
+    assert rc == 2 and "its case_key 'garbage' names no rpm" in _one_line(err)
+
+
+@pytest.mark.parametrize("args,fragment", [
+    # the Wankel has no bore and stroke for the PNH terms: it ran fmep and its file said pnh
+    (["scale", "--geometry", "wankel", "--sizes", "0.2l", "--rpm", "400", "--friction-rule", "pnh"],
+     "friction-rule: 'pnh' is not allowed; expected fmep for wankel"),
+    # --write-only runs nothing: the runs' outputs asked beside it were silently not made
+    (["scale", "--geometry", "uniflow", "--sizes", "0.2l", "--rpm", "400", "--write-machine", "WRITE",
+      "--write-only", "--json"], "json: True is not allowed; expected no outputs of the runs with --write-only"),
+])
+def test_scale_refuses_what_it_would_not_do(args, fragment, tmp_path, capsys):
+    args = [str(tmp_path / "m.toml") if a == "WRITE" else a for a in args]
+    rc, _o, err = run_cli(args, capsys)
+    assert rc == 2 and fragment in _one_line(err), err
+
+
+def test_a_scale_optimisation_starts_from_the_timing_given(capsys):
+    """scale --optimise dropped --open/--close: 4 evaluations from the thesis timing ended 40 % below the timing
+    given; it is the search's start now, as in `expsim optimise`, whose budget counts that start too."""
+    rc, o, err = run_cli(["scale", "--geometry", "uniflow", "--sizes", "0.2l", "--rpm", "400", "--fluid", "nitrogen",
+                          "--jobs", "1", "--json", "--optimise", "--max-evaluations", "4", "--open", "20",
+                          "--close", "20"], capsys)
+    assert rc == 0, err
+    row = json.loads(o)[0]
+    rc, o2, err = run_cli(["scale", "--geometry", "uniflow", "--sizes", "0.2l", "--rpm", "400", "--fluid", "nitrogen",
+                           "--jobs", "1", "--json", "--open", "20", "--close", "20"], capsys)
+    assert row["torque_brake_Nm"] >= json.loads(o2)[0]["torque_brake_Nm"] - 1e-12
+    rc, o3, err = run_cli(["optimise", "--geometry", "uniflow", "--fluid", "nitrogen", "--rpm", "400",
+                           "--max-evaluations", "4", "--open", "21", "--close", "23", "--jobs", "1", "--json"], capsys)
+    assert rc == 0 and json.loads(o3)["evaluations"] <= 4
 
 
 def test_sweep_out_with_a_trailing_slash_is_refused(tmp_path, capsys):

@@ -70,6 +70,9 @@ def test_wankel_keeps_its_fmep_and_bad_rules_are_refused():
     A0, _ = _A(spec)
     sc = scale_data(spec, 3.0)
     assert sc.data["calibration"]["A_Pa"]["value"] == pytest.approx(A0)
-    assert "no size law" in sc.data["calibration"]["A_Pa"]["source"]
+    assert "kept at every size" in sc.data["calibration"]["A_Pa"]["source"]
+    assert sc.data["scaling"]["friction_rule"] == "fmep"  # what it ran, not "pnh" (an outside probe)
+    with pytest.raises(InputError, match="friction-rule: 'pnh' is not allowed; expected fmep for wankel"):
+        scale_data(spec, 3.0, friction="pnh")  # no bore and stroke for the PNH terms
     with pytest.raises(InputError):
         scale_data(load_machine("uniflow"), 2.0, friction="constant")

@@ -138,19 +138,20 @@ def test_a_row_edited_into_something_a_sweep_never_writes_is_refused(tmp_path, c
     from expander_sim.cli import _sweep_row_problem
 
     cols = ["rpm", "torque_indicated_Nm", "converged"]
+    K1, K2 = "fluid=nitrogen;rpm=100.0", "fluid=nitrogen;rpm=200.0"  # keys as a sweep writes them (cli.case_key)
     path = tmp_path / "t.csv"
-    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,True,k1\n200,{cell},True,k2\n")
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,True,{K1}\n200,{cell},True,{K2}\n")
     with pytest.raises(InputError, match=f"line 3: .*{words}"):
         SweepStore(path, cols, _sweep_row_problem)
-    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,banana,k1\n")
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,banana,{K1}\n")
     with pytest.raises(InputError, match="line 2: converged 'banana'"):
         SweepStore(path, cols, _sweep_row_problem)
-    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,True,k1\n200,True,k2\n")  # a cell deleted
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,1.5,True,{K1}\n200,True,{K2}\n")  # a cell deleted
     with pytest.raises(InputError, match="line 3: not as many cells"):
         SweepStore(path, cols, _sweep_row_problem)
-    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,,False,k1\n")  # a failed point's row: no torque
+    path.write_text(f"{','.join(cols)},{KEY_COLUMN}\n100,,False,{K1}\n")  # a failed point's row: no torque
     s = SweepStore(path, cols, _sweep_row_problem)
-    assert "k1" in s
+    assert K1 in s
     s.close()
 
 

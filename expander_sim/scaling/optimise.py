@@ -309,9 +309,12 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
             v[2 * i:2 * i + 2] += d
             simplex.append(v)
     simplex = np.clip(np.array(simplex), lo, hi)
+    # the baseline and its evaluation are two runs of the budget; a start other than the baseline is one more (an
+    # outside probe: --max-evaluations 4 with --open/--close ran 5)
+    own_start = tuple(round(float(v), 3) for v in x0) != k0
     res = minimize(f, x0, method="Nelder-Mead", bounds=list(zip(lo, hi)),
                    options={"initial_simplex": simplex, "xatol": 0.5, "fatol": _FATOL,
-                            "maxfev": max(max_evaluations - 2, 1)})
+                            "maxfev": max(max_evaluations - 2 - own_start, 1)})
     best_key = max(cache, key=lambda k: cache[k][0])
     evaluations = sum(1 for v in cache.values() if v[1] is not None) + 1
     base_r = base.to_dict()
@@ -359,9 +362,14 @@ def optimise_timing(geometry: str | MachineSpec, fluid: str, p_supply: float, rp
                 f"({objective} {v:.5g} against {best_v:.5g}): the search stopped short of an optimum; start it "
                 f"again there ({flags})")
     best = dict(zip(names, best_key))
-    baseline = {**dict(zip(names, x_base)), "objective_value": reported_value(base_r, objective),
+    # an exhaust timing held (not searched) is the case's: reported with the optimum, and named in the baseline's
+    # source (an outside probe: null angles, and a baseline called the thesis timing that was not)
+    held = {k: case.get(k) for k in ("exhaust_open_deg", "exhaust_close_deg") if k not in names and case.get(k) is not None}
+    best.update(held)
+    baseline = {**dict(zip(names, x_base)), **held, "objective_value": reported_value(base_r, objective),
                 "torque_brake_Nm": base.torque_brake_Nm,
-                "source": "thesis timing (valves/timings/)"}
+                "source": "thesis timing (valves/timings/)" + (", the exhaust held at " + ", ".join(
+                    f"{k.removesuffix('_deg').replace('_', ' ')} {v:g} deg" for k, v in held.items()) if held else "")}
     return Optimum(
         geometry=spec.name, fluid=base.fluid, inlet=base.inlet, p_supply_bar=p_supply / 1e5, rpm=rpm,
         objective=objective, objective_value=reported_value(best_r, objective), open_deg=best["open_deg"],

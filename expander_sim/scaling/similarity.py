@@ -172,7 +172,23 @@ def _seat_diameter(lam: float) -> dict:
 
 
 FRICTION_RULES = ("pnh", "fmep")
-DEFAULT_FRICTION_RULE = "pnh"
+#: None: pnh where it applies (a slider-crank machine with a bore and a stroke), fmep otherwise (friction_rule_for)
+DEFAULT_FRICTION_RULE = None
+
+
+def friction_rule_for(spec: MachineSpec, rule: str | None) -> str:
+    """The friction rule a scaling of ``spec`` runs: ``rule``, or with None the default for the machine; ``pnh``
+    where its terms do not apply is refused (an outside probe: on the Wankel it ran fmep, and the file said pnh)."""
+    info = _nominal_sample(spec).info
+    pnh_ok = info.bore_m is not None and info.stroke_m is not None
+    if rule is None:
+        return "pnh" if pnh_ok else "fmep"
+    if rule not in FRICTION_RULES:
+        raise InputError("friction-rule", rule, " or ".join(FRICTION_RULES))
+    if rule == "pnh" and not pnh_ok:
+        raise InputError("friction-rule", rule, f"fmep for {spec.name} ({spec.type}): the Patton-Nitschke-Heywood "
+                         "terms need a bore and a stroke (slider-crank machines)")
+    return rule
 PNH_REF_RPM = 400.0   # reference speed of the size ratio when the file lists no tested speeds
 
 
@@ -186,7 +202,7 @@ def _reference_rpm(spec: MachineSpec) -> float:
     return s[len(s) // 2]
 
 
-def _friction_fmep(spec: MachineSpec, lam: float = 1.0, rule: str = DEFAULT_FRICTION_RULE) -> dict | None:
+def _friction_fmep(spec: MachineSpec, lam: float = 1.0, rule: str | None = DEFAULT_FRICTION_RULE) -> dict | None:
     """The Chen-Flynn constant A [Pa] of the machine scaled by ``lam``, as a calibration entry: the base
     machine's A (its own ``A_Pa``, or fmep from its ``T_ref_Nm`` less the peak-pressure term at the
     friction test's pressure) kept (``fmep``) or times the Patton-Nitschke-Heywood size ratio (``pnh``,
@@ -194,8 +210,7 @@ def _friction_fmep(spec: MachineSpec, lam: float = 1.0, rule: str = DEFAULT_FRIC
     model (user machines)."""
     from ..losses.friction import FRICTION_PARAMS, KINDS, fmep_coefficients, pnh_size_ratio
 
-    if rule not in FRICTION_RULES:
-        raise InputError("friction rule", rule, " or ".join(FRICTION_RULES))
+    rule = friction_rule_for(spec, rule)
     info = _nominal_sample(spec).info
     if info.kind not in KINDS:
         return None
@@ -217,7 +232,7 @@ def _friction_fmep(spec: MachineSpec, lam: float = 1.0, rule: str = DEFAULT_FRIC
 
 
 def scale_data(spec: MachineSpec, lam: float, name: str | None = None,
-               friction: str = DEFAULT_FRICTION_RULE) -> Scaled:
+               friction: str | None = DEFAULT_FRICTION_RULE) -> Scaled:
     """The machine file data of ``spec`` scaled by the linear factor ``lam`` (module docstring), its
     friction by the rule ``friction`` (``pnh`` or ``fmep``, :data:`FRICTION_RULES`).
     The result loads as an ordinary machine (:func:`write_machine`, :func:`scaled_spec`)."""
@@ -261,7 +276,7 @@ def scale_data(spec: MachineSpec, lam: float, name: str | None = None,
     data["name"] = name or f"{spec.name}_x{lam:.4g}"
     data["description"] = f"{spec.data.get('description', spec.name)}; scaled by lambda = {lam:.6g} " \
                           f"(expander_sim/scaling/similarity.py, docs/SCALING.md)"
-    data["scaling"] = {"base_machine": str(spec.path), "lambda": lam, "friction_rule": friction,
+    data["scaling"] = {"base_machine": str(spec.path), "lambda": lam, "friction_rule": friction_rule_for(spec, friction),
                        "rules": "docs/SCALING.md", "unchanged_unknown_keys": unchanged}
     if isinstance(data.get("tested_rpm"), dict):   # equal mean piston speed as the nominal speeds
         # those beyond the machines' speed range dropped (a 0.001 cc uni-flow's injector speeds reach 37000 rpm),
@@ -288,7 +303,7 @@ def _widen_ranges(data: dict) -> None:
 
 
 def scaled_spec(spec: MachineSpec, lam: float, name: str | None = None,
-                friction: str = DEFAULT_FRICTION_RULE) -> MachineSpec:
+                friction: str | None = DEFAULT_FRICTION_RULE) -> MachineSpec:
     """The scaled machine as a loaded MachineSpec (valves and tables resolved from the base file's folder)."""
     sc = scale_data(spec, lam, name, friction)
     return MachineSpec(sc.data, spec.path.with_name(f"{sc.data['name']}.toml"))

@@ -29,7 +29,7 @@ RECORD_KEYS = [
 def plan(spec: MachineSpec, sizes: list[float], fluids: list[str], pressures: list[float],
          speeds: list[float], rule: str = "piston-speed", objective: str = "power", optimise: bool = False,
          case: dict | None = None, max_evaluations: int = 30,
-         friction_rule: str = DEFAULT_FRICTION_RULE) -> list[dict]:
+         friction_rule: str | None = DEFAULT_FRICTION_RULE) -> list[dict]:
     """One task per (size, fluid, pressure, speed): the scaled machine's data and the point to run.
     ``speeds`` are the base machine's [rpm]; with ``rule="piston-speed"`` each size runs at the speed of
     equal mean piston (apex) speed, rpm / lambda. ``friction_rule``: how the friction scales
@@ -114,8 +114,16 @@ def run_point(task: dict) -> dict:
     try:
         if task["optimise"]:
             rest = {k: v for k, v in task["case"].items() if k not in ("fluid", "p_supply", "rpm") + VARIABLES}
+            # a timing given (--open/--close, the exhaust's) is where the search starts, as `expsim optimise` takes it
+            # (an outside probe: it was dropped, and 4 evaluations from the thesis timing ended 40 % below it)
+            given = {k: task["case"].get(k) for k in VARIABLES}
+            start = ((given["open_deg"], given["close_deg"])
+                     if given["open_deg"] is not None or given["close_deg"] is not None else None)
+            ex_start = ((given["exhaust_open_deg"], given["exhaust_close_deg"])
+                        if given["exhaust_open_deg"] is not None or given["exhaust_close_deg"] is not None else None)
             opt = optimise_timing(spec, kw["fluid"], kw["p_supply"], kw["rpm"], objective=task["objective"],
-                                  max_evaluations=task.get("max_evaluations", 30), **rest)
+                                  max_evaluations=task.get("max_evaluations", 30), start=start,
+                                  exhaust_start=ex_start, **rest)
             r, evals, conv, how = opt.result, opt.evaluations, opt.converged, f"optimised ({opt.optimiser})"
             why = f"the timing optimiser ({opt.optimiser}) did not converge in {evals} evaluations"
             kw.update({k: getattr(opt, k) for k in opt.variables})   # the breakdown runs the same timing
