@@ -14,4 +14,7 @@ def test_validate_plots_are_written(tmp_path, capsys):
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert "torque_uniflow_solenoid_steam.png" in names
     assert any(n.startswith("diagram_uniflow_solenoid_steam_") for n in names)
+    # a diagram for every series plotted: the injector's, at 15 bar only, was skipped silently (an outside probe)
+    torque = {n[len("torque_"):-len(".png")] for n in names if n.startswith("torque_")}
+    assert all(any(n.startswith(f"diagram_{t}_") for n in names) for t in torque), names
     assert all(p.stat().st_size > 1000 for p in tmp_path.glob("*.png"))

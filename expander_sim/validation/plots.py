@@ -48,7 +48,12 @@ def write_plots(records: list[dict], out_dir: str, spec_for: Callable | None = N
         ax.legend(fontsize=8)
         written.append(save(fig, out / f"torque_{machine}_{inlet}_{fluid}.png", 110))
     for machine, inlet, fluid in keys:
-        rows = data.load_torque(machine=machine, inlet=inlet, fluid=fluid, p_supply_bar=10.0)
+        # the 10 bar series, or where there is none the series' own pressure (the uni-flow injector's is at 15 bar
+        # only: its diagram was skipped, silently)
+        rows = data.load_torque(machine=machine, inlet=inlet, fluid=fluid)
+        p_bar = 10.0 if any(r["p_supply_bar"] == 10.0 for r in rows) else min((r["p_supply_bar"] for r in rows),
+                                                                             default=10.0)
+        rows = [r for r in rows if r["p_supply_bar"] == p_bar]
         rpm = DIAGRAM_RPM.get(machine)
         row = next((r for r in rows if r["rpm"] == rpm), rows[0] if rows else None)
         if row is None:
@@ -68,7 +73,8 @@ def write_plots(records: list[dict], out_dir: str, spec_for: Callable | None = N
         for a in (a1, a2):
             a.grid(alpha=0.3)
         a1.legend(fontsize=8)
-        fig.suptitle(f"expsim {machine}, {inlet}, {fluid} 10 bar, {row['rpm']} rpm: "
-                     f"T = {res.torque_indicated_Nm:.3f} N m (measured {row['torque_measured_Nm']})")
+        measured = "withheld" if row["torque_measured_Nm"] is None else f"measured {row['torque_measured_Nm']}"
+        fig.suptitle(f"expsim {machine}, {inlet}, {fluid} {p_bar:g} bar, {row['rpm']} rpm: "
+                     f"T = {res.torque_indicated_Nm:.3f} N m ({measured})")
         written.append(save(fig, out / f"diagram_{machine}_{inlet}_{fluid}_{row['rpm']}rpm.png", 110))
     return written
