@@ -169,6 +169,8 @@ def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, 
         raise InputError("start", f"a run of {start.result.geometry} on {start.result.fluid}",
                          f"a run of this case's machine and fluid ({case.spec.name} on {case.fluid.name})")
 
+    plenum = ExhaustPlenum(case)
+
     def solve_at(T_w: float | None, warm: CycleResult | None = None,
                  wall_step: Callable | None = None) -> CycleResult:
         """Cyclic steady state at wall temperature T_w [K], started from ``warm``'s end state (or ``start``);
@@ -202,8 +204,6 @@ def _run(start: RunState | None, traces: bool, settings: SolverSettings | None, 
         return solve_cycles(case.fluid.table, mach, y0, case.supply_paths, case.exhaust_paths, case.dh_s,
                             rho_ref=sup.rho, e_ref=max(abs(sup.h), case.dh_s), settings=st, traces=traces,
                             progress=progress, on_cycle=on_cycle)
-
-    plenum = ExhaustPlenum(case)
 
     def friction_of(res: CycleResult, T_w: float | None) -> float:
         if not has_friction(case):

@@ -25,7 +25,7 @@ from .losses.wall_balance import WALL_BALANCE_KEYS
 from .losses.wall_params import (HEAT_PARAMS, WALL_PARAMS, check_model, default_model, default_wall_temperature,
                                  pack_machine_wall, rows_at_wall_temperature)
 from .machine import FlowPathSample, MachineSpec, OperatingPoint, SampledMachine, load_machine
-from .machine.builders import BUILDERS
+from .machine.builders import BUILDERS, has_commanded_exhaust
 from .machine.builders.counterflow import ExhaustTimedPoint
 from .machine.sampled import inlet_timing
 from .solver.kernel import MachineArrays
@@ -308,17 +308,16 @@ def assemble(geometry: str | MachineSpec = "wankel", fluid: str = "steam", p_sup
     # wall="fixed") or the machine file gives no outer surface to lose heat through
     solved = heat_on and "wall_balance" in spec.data and (wall == "balance" or (wall is None and T_wall is None))
     wall_note = None
+    rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
     if heat_on and not solved and T_wall is None and wall != "fixed":
         if wall == "balance":  # asked for, and nothing to solve it with: not a silent imposed wall
             raise InputError("wall", wall, f"a machine file with a [wall_balance] section (its outer surface: "
                              f"{', '.join(WALL_BALANCE_KEYS)}); {spec.label} has none: impose the wall with T_wall")
-        rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
         wall_note = (f"the wall is at the default {T_w:.2f} K ({rule}): {spec.label} has no [wall_balance] to solve "
                      "its heat balance with (--T-wall imposes another)")
-    elif "friction" in enabled and not heat_on and T_wall is None and has_friction_model(spec, sm):
+    elif "friction" in enabled and not heat_on and T_wall is None and has_friction_model(sm):
         # the running friction reads the oil at the wall's temperature (losses.friction): an outside probe found a
         # friction-only run's brake torque half the one with the wall solved, with nothing said
-        rule = "between the exhaust saturation and supply temperatures" if has_condensation(fl) else "the supply's"
         wall_note = (f"the friction's oil is at the default wall temperature {T_w:.2f} K ({rule}): without wall heat "
                      "transfer the wall's heat balance is not solved (--T-wall imposes another)")
     return Case(fluid=fl, spec=spec, op=op, sm=sm, supply=sup, h_s_out=pts.h_s_out,
@@ -335,7 +334,7 @@ def _operating_point(spec: MachineSpec, exhaust_open_deg: float | None, exhaust_
     given = {"exhaust-open": exhaust_open_deg, "exhaust-close": exhaust_close_deg}
     if all(v is None for v in given.values()):
         return OperatingPoint(**point)
-    if not getattr(BUILDERS.get(spec.type), "commanded_exhaust", False):
+    if not has_commanded_exhaust(spec.type):
         flag = next(k for k, v in given.items() if v is not None)
         raise InputError(flag, given[flag], f"only on a machine with a commanded exhaust valve (counterflow); "
                          f"{spec.name} ({spec.type}) exhausts through ports or area laws")
@@ -349,9 +348,9 @@ def with_wall(case: Case, T_w: float) -> MachineArrays:
 
 
 def has_friction(case: Case) -> bool:
-    return "friction" in case.enabled and has_friction_model(case.spec, case.sm)
+    return "friction" in case.enabled and has_friction_model(case.sm)
 
 
-def has_friction_model(spec: MachineSpec, sm: SampledMachine) -> bool:
+def has_friction_model(sm: SampledMachine) -> bool:
     """Whether the machine's rubbing parts are modelled (a user machine's file describes none)."""
     return sm.info.kind is not MachineKind.USER

@@ -271,7 +271,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     from .fluids import resolve_name
     from .machine import load_machine
     from .progress import Progress
-    from .sweep_store import SweepStore, case_key
+    from .sweep_store import MACHINE_KEY, SweepStore, case_key
 
     base = _case_kwargs(a)
     # a fluid named twice (steam, water, Water: one CoolProp fluid) is one fluid, under the first name given (the
@@ -301,7 +301,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     # a row is keyed by its inputs and by the content of the files its machine is read from: a resumed sweep
     # of an edited machine file runs its points again rather than keep rows of the old machine
     source = spec.source_digest()
-    keys = [case_key({**kw, "machine_sha256": source}) for kw in grid]
+    keys = [case_key({**kw, MACHINE_KEY: source}) for kw in grid]
     # a point named twice (10bar and 1MPa, or 300,300) is one point: run and written once
     first = {k: i for i, k in reversed(list(enumerate(keys)))}
     grid = [kw for i, kw in enumerate(grid) if first[keys[i]] == i]
@@ -403,10 +403,10 @@ def cmd_optimise(a: argparse.Namespace) -> int:
     geometry = kw.pop("geometry")
     if a.inlet_only:
         from .machine import load_machine
-        from .machine.builders import BUILDERS
+        from .machine.builders import has_commanded_exhaust
 
         spec = load_machine(geometry)
-        if not getattr(BUILDERS.get(spec.type), "commanded_exhaust", False):
+        if not has_commanded_exhaust(spec.type):
             raise InputError("inlet-only", True, f"only on a machine with a commanded exhaust valve (counterflow); "
                              f"{spec.name} ({spec.type}) has none, so its inlet alone is optimised without it")
     opt = optimise_timing(geometry, a.fluid, parse_quantity(a.p, "pressure", "p"),

@@ -22,6 +22,7 @@ import numpy as np
 
 from .assemble import Case
 from .errors import InputError
+from .result import exhaust_state
 from .solver.kernel import MachineArrays
 
 #: the error of the energy drawn back, |h - h_before| M_b, as a fraction of the isentropic work of the gross outflow,
@@ -53,7 +54,7 @@ class ExhaustPlenum:
         self.updates = 0
 
     def update(self, cycle: SimpleNamespace, mach: MachineArrays) -> MachineArrays | None:
-        back = float(sum(cycle.path_back_kg[j] for j in self.case.exhaust_paths))
+        back = cycle.m_back_kg
         gross = cycle.m_out_kg + back
         if not (back > BACKFLOW_MIN * gross and gross > 0.0):
             return None  # (next to) nothing drawn back: the state is (next to) never read
@@ -74,18 +75,14 @@ class ExhaustPlenum:
         return mach._replace(res_h=res_h, res_s=res_s)
 
     def _entropy(self, h: float) -> float | None:
-        """Entropy [J/kg/K] of the state at the exhaust pressure with enthalpy ``h`` [J/kg] (wet or single-phase),
-        None outside the table."""
+        """Entropy [J/kg/K] of the state at the exhaust pressure with enthalpy ``h`` [J/kg] (wet or single-phase,
+        as result.exhaust_state reads it), None outside the table."""
         fl, p = self.case.fluid, self.case.op.p_exhaust
+        x, phase = exhaust_state(fl, p, h)
         try:
-            ends = fl.state_px(p, np.array([0.0, 1.0]))
-            hl, hv = (float(v) for v in ends["h"])
-        except Exception:  # noqa: BLE001 - no dome at this pressure in the table: single-phase only
-            hl = hv = None
-        try:
-            if hl is not None and hl <= h <= hv:
-                return float(np.asarray(fl.state_px(p, (h - hl) / (hv - hl))["s"]))
-            T = fl.T_ph(p, h)
+            if phase == "wet":
+                return float(np.asarray(fl.state_px(p, x)["s"]))
+            T = fl.T_ph(p, h) if phase != "none" else None
             return None if T is None else float(np.asarray(fl.state_pT(p, T)["s"]))
         except InputError:
             return None

@@ -226,7 +226,7 @@ def make_result(case: Case, res: CycleResult, torque_f: float, wall_time_s: floa
     m_in = res.m_in_kg
     h_out, note = exhaust_enthalpy(res)
     x_out, ex_phase, T_out = _exhaust_figures(case, h_out)
-    back = float(sum(res.path_back_kg[j] for j in case.exhaust_paths))
+    back = res.m_back_kg
     if ex_phase == "none":
         note = _tiny_net_flow(h_out, f"is below the saturated liquid's at {op.p_exhaust / 1e5:.4g} bar", res.m_out_kg,
                               "no dryness")

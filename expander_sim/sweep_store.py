@@ -126,7 +126,7 @@ class SweepStore:
         order = list(order)
         wanted = set(order)
         points = {_point_of(k) for k in order}
-        stale = [k for k in self.rows if k not in wanted and _point_of(k) in points]
+        stale = {k for k in self.rows if k not in wanted and _point_of(k) in points}
         keys = [k for k in self.rows if k not in wanted and k not in stale] + [k for k in order if k in self.rows]
         tmp = self.path.with_name(f".{self.path.name}.tmp")
         with open(tmp, "w", newline="") as f:

@@ -327,20 +327,14 @@ def test_friction_alone_runs_at_the_default_wall_temperature(capsys):
     assert json.loads(o)["torque_friction_Nm"] == pytest.approx(r["torque_friction_Nm"], rel=1e-12)
 
 
-def test_sweep_runs_a_repeated_point_once(tmp_path, capsys):
+@pytest.mark.parametrize("grid", [
+    ["--fluid", "nitrogen", "--p", "10bar", "--p", "1MPa", "--rpm", "300,300"],
+    # steam, water and Water are one CoolProp fluid: one row, under the first name (an outside probe had three)
+    ["--fluid", "steam", "--fluid", "water", "--fluid", "Water", "--rpm", "600"],
+], ids=["pressure and speed twice", "fluid aliases"])
+def test_sweep_runs_a_repeated_point_once(grid, tmp_path, capsys):
     out = tmp_path / "d.csv"
-    rc, _o, err = run_cli(["sweep", "--geometry", "uniflow", "--fluid", "nitrogen", "--p", "10bar", "--p", "1MPa",
-                           "--rpm", "300,300", "--jobs", "1", "--quiet", "--out", str(out)], capsys)
-    assert rc == 0, err
-    assert len(out.read_text().splitlines()) == 2
-
-
-
-def test_sweep_runs_a_fluid_named_twice_once(tmp_path, capsys):
-    """steam, water and Water are one CoolProp fluid: one row, under the first name (an outside probe had three)."""
-    out = tmp_path / "f.csv"
-    rc, _o, err = run_cli(["sweep", "--geometry", "uniflow", "--fluid", "steam", "--fluid", "water", "--fluid", "Water",
-                           "--rpm", "600", "--jobs", "1", "--quiet", "--out", str(out)], capsys)
+    rc, _o, err = run_cli(["sweep", "--geometry", "uniflow", *grid, "--jobs", "1", "--quiet", "--out", str(out)], capsys)
     assert rc == 0, err
     assert len(out.read_text().splitlines()) == 2
 

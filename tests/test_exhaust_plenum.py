@@ -16,9 +16,7 @@ from expander_sim.exhaust_plenum import BACKFLOW_MIN, EXHAUST, ExhaustPlenum
 
 
 def _cycle(case, m_out: float, H_out: float, back: float) -> SimpleNamespace:
-    pb = np.zeros(case.mach.CA.shape[0])
-    pb[case.exhaust_paths[0]] = back
-    return SimpleNamespace(m_out_kg=m_out, H_out_J=H_out, path_back_kg=pb)
+    return SimpleNamespace(m_out_kg=m_out, H_out_J=H_out, m_back_kg=back)
 
 
 @pytest.mark.parametrize("fluid, h_mean", [("nitrogen", 2.2e5), ("steam", 2.60e6), ("steam", 2.72e6)])

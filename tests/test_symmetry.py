@@ -61,7 +61,7 @@ def test_unfold_sums_each_path_over_its_orbit_and_each_chamber_over_all():
     k = m.CA.shape[0]
     lay = Layout(3, k)
     rng = np.random.default_rng(1)
-    figs = {"work_J": 2.0, "m_in_kg": 1.0, "m_out_kg": 1.0, "H_in_J": 3.0, "H_out_J": 2.5, "film_change_kg": 0.0,
+    figs = {"work_J": 2.0, "m_in_kg": 1.0, "m_out_kg": 1.0, "m_back_kg": 0.0, "H_in_J": 3.0, "H_out_J": 2.5, "film_change_kg": 0.0,
             "work_chamber_J": np.array([0.5, 1.0, 0.5]), "heat_J": np.array([-1.0, 0.0, -2.0]),
             "path_mass_kg": rng.random(k), "path_enthalpy_J": rng.random(k), "path_back_kg": rng.random(k),
             "mass_balance_rel": 1e-9}

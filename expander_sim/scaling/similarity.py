@@ -175,11 +175,14 @@ FRICTION_RULES = ("pnh", "fmep")
 #: None: pnh where it applies (a slider-crank machine with a bore and a stroke), fmep otherwise (friction_rule_for)
 DEFAULT_FRICTION_RULE = None
 
+PNH_REF_RPM = 400.0   # reference speed of the size ratio when the file lists no tested speeds
 
-def friction_rule_for(spec: MachineSpec, rule: str | None) -> str:
+
+def friction_rule_for(spec: MachineSpec, rule: str | None, info=None) -> str:
     """The friction rule a scaling of ``spec`` runs: ``rule``, or with None the default for the machine; ``pnh``
-    where its terms do not apply is refused (an outside probe: on the Wankel it ran fmep, and the file said pnh)."""
-    info = _nominal_sample(spec).info
+    where its terms do not apply is refused (an outside probe: on the Wankel it ran fmep, and the file said pnh).
+    ``info``: the machine's MachineInfo, if already sampled."""
+    info = _nominal_sample(spec).info if info is None else info
     pnh_ok = info.bore_m is not None and info.stroke_m is not None
     if rule is None:
         return "pnh" if pnh_ok else "fmep"
@@ -189,7 +192,6 @@ def friction_rule_for(spec: MachineSpec, rule: str | None) -> str:
         raise InputError("friction-rule", rule, f"fmep for {spec.name} ({spec.type}): the Patton-Nitschke-Heywood "
                          "terms need a bore and a stroke (slider-crank machines)")
     return rule
-PNH_REF_RPM = 400.0   # reference speed of the size ratio when the file lists no tested speeds
 
 
 def _reference_rpm(spec: MachineSpec) -> float:
@@ -210,8 +212,8 @@ def _friction_fmep(spec: MachineSpec, lam: float = 1.0, rule: str | None = DEFAU
     model (user machines)."""
     from ..losses.friction import FRICTION_PARAMS, KINDS, fmep_coefficients, pnh_size_ratio
 
-    rule = friction_rule_for(spec, rule)
     info = _nominal_sample(spec).info
+    rule = friction_rule_for(spec, rule, info)
     if info.kind not in KINDS:
         return None
     params = {k: p.value for k, p in spec.calibration.items() if k in FRICTION_PARAMS}
@@ -251,6 +253,7 @@ def scale_data(spec: MachineSpec, lam: float, name: str | None = None,
             blocks[inlet] = {**vc, **(blocks.get(inlet) or {})}
     if spec.type in ("uniflow", "counterflow") and "seat_diameter_m" not in cal:
         cal["seat_diameter_m"] = _seat_diameter(1.0)
+    friction = friction_rule_for(spec, friction)  # what the file records is what it ran
     fmep = _friction_fmep(spec, lam, friction)
     if fmep is not None:
         cal["A_Pa"] = fmep
@@ -276,7 +279,7 @@ def scale_data(spec: MachineSpec, lam: float, name: str | None = None,
     data["name"] = name or f"{spec.name}_x{lam:.4g}"
     data["description"] = f"{spec.data.get('description', spec.name)}; scaled by lambda = {lam:.6g} " \
                           f"(expander_sim/scaling/similarity.py, docs/SCALING.md)"
-    data["scaling"] = {"base_machine": str(spec.path), "lambda": lam, "friction_rule": friction_rule_for(spec, friction),
+    data["scaling"] = {"base_machine": str(spec.path), "lambda": lam, "friction_rule": friction,
                        "rules": "docs/SCALING.md", "unchanged_unknown_keys": unchanged}
     if isinstance(data.get("tested_rpm"), dict):   # equal mean piston speed as the nominal speeds
         # those beyond the machines' speed range dropped (a 0.001 cc uni-flow's injector speeds reach 37000 rpm),

@@ -114,6 +114,7 @@ class CycleResult:
     path_back_kg: np.ndarray    # (n_paths,) mass b -> a over the cycle (the gross flow against the path's direction)
     m_in_kg: float
     m_out_kg: float
+    m_back_kg: float            # mass drawn back from the exhaust over the cycle (path_back of the exhaust paths)
     H_in_J: float
     H_out_J: float
     film_change_kg: float       # wall film at the end of the cycle less at its start, all chambers (0 when periodic)
@@ -531,6 +532,7 @@ def _cycle_figures(y0: np.ndarray, y1: np.ndarray, lay: Layout, supply: list[int
     d = y1 - y0
     path_m = d[lay.path_mass]
     path_h = d[lay.path_enthalpy]
+    back = d[lay.path_back]
     work = d[lay.work]
     heat = d[lay.heat]
     film = d[lay.film]
@@ -554,8 +556,9 @@ def _cycle_figures(y0: np.ndarray, y1: np.ndarray, lay: Layout, supply: list[int
     e_scale = max(abs(m_in * dh_s), abs(Q), abs(W), 1e-300)
     return {
         "work_J": W, "work_chamber_J": work.copy(), "heat_J": heat.copy(),
-        "path_mass_kg": path_m.copy(), "path_enthalpy_J": path_h.copy(), "path_back_kg": d[lay.path_back].copy(),
-        "m_in_kg": m_in, "m_out_kg": m_out, "H_in_J": H_in, "H_out_J": H_out,
+        "path_mass_kg": path_m.copy(), "path_enthalpy_J": path_h.copy(), "path_back_kg": back.copy(),
+        "m_in_kg": m_in, "m_out_kg": m_out, "m_back_kg": float(sum(back[j] for j in exhaust)),
+        "H_in_J": H_in, "H_out_J": H_out,
         "film_change_kg": float(film.sum()),
         "mass_balance_rel": (m_in - m_out) / m_scale,
         "energy_balance_rel": (H_in - H_out + Q - W) / e_scale,

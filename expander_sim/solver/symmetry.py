@@ -62,7 +62,7 @@ class Symmetry:
     def unfold(self, figs: dict, lay: Layout) -> dict:
         """The full-cycle figures of a window's (see the module docstring); relative residuals unchanged."""
         out = dict(figs)
-        for key in ("work_J", "m_in_kg", "m_out_kg", "H_in_J", "H_out_J", "film_change_kg"):
+        for key in ("work_J", "m_in_kg", "m_out_kg", "m_back_kg", "H_in_J", "H_out_J", "film_change_kg"):
             out[key] = figs[key] * self.n
         for key in ("work_chamber_J", "heat_J"):
             out[key] = np.full(self.n, figs[key].sum())

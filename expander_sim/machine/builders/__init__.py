@@ -17,4 +17,11 @@ from .wankel import Wankel, wankel_geometry
 BUILDERS: dict[str, type[Builder]] = {"uniflow": Uniflow, "counterflow": Counterflow, "wankel": Wankel,
                                       "user": User}
 
-__all__ = ["BUILDERS", "Builder", "wankel_geometry"]
+
+
+def has_commanded_exhaust(machine_type: str) -> bool:
+    """Whether machines of this type have a commanded (timed) exhaust valve, whose timing a run may override."""
+    return getattr(BUILDERS.get(machine_type), "commanded_exhaust", False)
+
+
+__all__ = ["BUILDERS", "Builder", "has_commanded_exhaust", "wankel_geometry"]
